@@ -1,0 +1,1 @@
+//! Decoding audio files (WAV, MP3, OGG, FLAC) to mono f32 samples.

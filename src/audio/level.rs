@@ -1,0 +1,1 @@
+//! Streaming RMS level of every 10 ms of input.
