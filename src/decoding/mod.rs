@@ -1,1 +1,124 @@
-//! decoding
+//! Decoding acoustic symbols into face shapes (section 3.4 of the paper).
+//!
+//! [`process_path`] holds the paper's per-line decision (ProcessPath, with its swapped assignment
+//! fixed); [`search`] chooses how a sound segment is split into lines: the paper's bounded level
+//! building or an exact dynamic programme; [`realtime`] runs one line of one frame every 40 ms;
+//! [`offline`] runs a whole recording.
+
+pub mod offline;
+pub mod process_path;
+pub mod realtime;
+pub mod search;
+
+use crate::face::FaceShape;
+use serde::{Deserialize, Serialize};
+
+pub use offline::{synthesize, SynthError, Track};
+pub use process_path::{LineChoice, Prev};
+pub use realtime::{RealtimeDecoder, RealtimeSynth};
+
+/// Which model produced a face frame (the symbols of the paper's Figure 3B).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Source {
+    /// A silent frame: the closed-mouth shape.
+    Silence,
+    /// Frame `position` (0-based) of face sequence `sequence`.
+    Sequence {
+        /// Sequence number.
+        sequence: u16,
+        /// Position inside the sequence, 0..5.
+        position: u8,
+    },
+    /// Face state `state`.
+    State {
+        /// State number.
+        state: u16,
+    },
+}
+
+impl Source {
+    /// Short name: `silence`, `sequence` or `state`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Source::Silence => "silence",
+            Source::Sequence { .. } => "sequence",
+            Source::State { .. } => "state",
+        }
+    }
+}
+
+/// One synthesised face frame (40 ms).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaceFrame {
+    /// Frame number; the frame covers audio `[40 * index, 40 * index + 40)` ms.
+    pub index: u64,
+    /// The face shape after smoothing.
+    pub shape: FaceShape,
+    /// Where the shape came from.
+    pub source: Source,
+    /// Log-probability of the line that produced the frame, divided by the line's length
+    /// (0 for silent frames).
+    pub log_prob: f32,
+}
+
+/// How face states compete on lines longer than one frame (an open point of the paper).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StateLines {
+    /// The state HMM is scored on the whole window; the state is held for the line's frames.
+    Held,
+    /// Face states compete only on one-frame lines.
+    SingleFrameOnly,
+}
+
+/// Which search splits sound segments into lines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SearchKind {
+    /// The paper: at most `max_levels` lines per part, long segments cut into parts of
+    /// `part_frames`, the best path of each part committed before the next.
+    Paper,
+    /// Exact dynamic programming over (frame, PrevS, PrevT) for the whole segment.
+    Exact,
+}
+
+/// Decoder settings; defaults are the paper's offline values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DecodeSettings {
+    /// Longest line in face frames (the paper's search range R, at most 5).
+    pub search_range: usize,
+    /// Lines per part in the paper's search.
+    pub max_levels: usize,
+    /// Part length in face frames for the paper's search.
+    pub part_frames: usize,
+    /// Paper or exact search.
+    pub search: SearchKind,
+    /// Face states on long lines.
+    pub state_lines: StateLines,
+    /// A face frame is voiced when at least this many of its 4 acoustic frames are.
+    pub voiced_min: usize,
+}
+
+impl Default for DecodeSettings {
+    fn default() -> Self {
+        Self {
+            search_range: 5,
+            max_levels: 10,
+            part_frames: 10,
+            search: SearchKind::Exact,
+            state_lines: StateLines::Held,
+            voiced_min: 2,
+        }
+    }
+}
+
+impl DecodeSettings {
+    /// The paper's settings with its bounded search.
+    pub fn paper() -> Self {
+        Self {
+            search: SearchKind::Paper,
+            ..Self::default()
+        }
+    }
+}
+
+/// Acoustic frames per face frame (10 ms frames, 40 ms faces).
+pub const FRAMES_PER_FACE: usize = 4;

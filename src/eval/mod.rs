@@ -1,1 +1,10 @@
-//! eval
+//! Scoring synthesised face tracks against ground truth, and the baselines they must beat.
+
+#![cfg(not(target_arch = "wasm32"))]
+
+pub mod baselines;
+mod metrics;
+mod runner;
+
+pub use metrics::{pearson, score_clip, ClipScore, ModeSummary};
+pub use runner::{evaluate, EvalMode, EvalReport, EvalSettings};

@@ -1,1 +1,201 @@
-//! training
+//! Training a model from a corpus (section 3.3 of the paper).
+//!
+//! 1. [`prepare`]: features, silence and face frames of every clip, faces moved to a common origin.
+//! 2. VQ codebooks per feature group (k-means++).
+//! 3. [`face_states`]: 16 clusters of voiced face shapes; their HMMs learn from every frame so labelled.
+//! 4. [`sequences`]: 128 clusters of voiced five-frame windows (face and acoustic distance); each
+//!    keeps a representative window, and its 15 sub-sequence HMMs learn from every window whose
+//!    faces are close to the representative's.
+//!
+//! Training is native only (it uses threads) and deterministic: the same corpus and settings give
+//! a bit-identical model whatever the thread count.
+
+#![cfg(not(target_arch = "wasm32"))]
+
+pub mod face_states;
+pub mod prepare;
+pub mod sequences;
+mod settings;
+mod tables;
+
+pub use prepare::{prepare_clip, PreparedClip};
+pub use settings::{Progress, SilentProgress, TrainSettings, TrainSummary};
+
+use crate::corpus::Clip;
+use crate::features::{GROUP_DIMS, GROUP_OFFSETS};
+use crate::hmm::HmmError;
+use crate::model::{FaceLayout, Model, Provenance};
+use crate::quantise::{kmeans, Codebook, KMeansSettings};
+use rayon::prelude::*;
+use std::time::Instant;
+use thiserror::Error;
+
+/// Why training failed.
+#[derive(Debug, Error)]
+pub enum TrainError {
+    /// A clip could not be analysed.
+    #[error("clip {clip}: {source}")]
+    Clip {
+        /// Clip id.
+        clip: String,
+        /// What went wrong.
+        source: crate::features::FeatureError,
+    },
+    /// Too little usable data for the requested model.
+    #[error("not enough training data: {0}")]
+    NotEnoughData(String),
+    /// Invalid settings.
+    #[error("invalid training settings: {0}")]
+    Settings(String),
+    /// HMM training failed.
+    #[error("HMM training failed: {0}")]
+    Hmm(#[from] HmmError),
+}
+
+/// Trains a model on `clips` (usually the corpus's training split).
+pub fn train(
+    clips: &[Clip],
+    corpus_name: &str,
+    settings: &TrainSettings,
+    progress: &dyn Progress,
+) -> Result<(Model, TrainSummary), TrainError> {
+    settings.check()?;
+    let started = Instant::now();
+    let mut summary = TrainSummary::default();
+
+    progress.stage("features", clips.len() as u64);
+    let prepared: Vec<PreparedClip> = clips
+        .par_iter()
+        .map(|clip| {
+            let p = prepare_clip(clip, settings);
+            progress.advance(1);
+            p
+        })
+        .collect::<Result<_, _>>()?;
+    progress.finish_stage();
+    summary.clips = prepared.len();
+    summary.voiced_frames = prepared.iter().map(|p| p.voiced_faces.iter().filter(|&&v| v).count()).sum();
+    summary.face_frames = prepared.iter().map(|p| p.faces.len()).sum();
+    if summary.voiced_frames < settings.face_states.max(settings.sequences) {
+        return Err(TrainError::NotEnoughData(format!(
+            "{} voiced face frames in {} clips; at least {} needed",
+            summary.voiced_frames,
+            summary.clips,
+            settings.face_states.max(settings.sequences)
+        )));
+    }
+
+    progress.stage("codebooks", GROUP_DIMS.len() as u64);
+    let codebooks: Vec<Codebook> = (0..GROUP_DIMS.len())
+        .map(|g| {
+            let cb = train_codebook(&prepared, g, settings);
+            progress.advance(1);
+            cb
+        })
+        .collect();
+    progress.finish_stage();
+    let symbols: Vec<Vec<[u8; 5]>> = prepared
+        .par_iter()
+        .map(|p| p.features.iter().map(|f| quantise_frame(&codebooks, f)).collect())
+        .collect();
+    let background = tables::background(&prepared, &symbols, &codebooks);
+
+    let states = face_states::cluster(&prepared, settings);
+    let state_hmms = face_states::train_hmms(&prepared, &symbols, &states, &codebooks, &background, settings, progress)?;
+
+    let windows = sequences::collect_windows(&prepared);
+    summary.windows = windows.len();
+    if windows.len() < settings.sequences {
+        return Err(TrainError::NotEnoughData(format!(
+            "{} voiced five-frame windows; at least {} needed for {} sequences",
+            windows.len(),
+            settings.sequences,
+            settings.sequences
+        )));
+    }
+    let clustered = sequences::cluster(&prepared, &windows, settings, progress);
+    let (seq_hmms, seq_stats) = sequences::train_hmms(
+        &prepared,
+        &symbols,
+        &windows,
+        &clustered,
+        &codebooks,
+        &background,
+        settings,
+        progress,
+    )?;
+    summary.sequences = clustered.representatives.len();
+    summary.mean_training_windows = seq_stats.mean_windows;
+    summary.min_training_windows = seq_stats.min_windows;
+
+    let (silence_shape, closed_lip_height) = prepare::silence_shape(&prepared);
+    let units = tables::build(&state_hmms.0, &seq_hmms, settings.must_end_in_last);
+    summary.hmm_reports = state_hmms.1.len() + seq_stats.reports;
+    summary.mean_iterations = (state_hmms.1.iter().map(|r| r.iterations as f64).sum::<f64>()
+        + seq_stats.iterations_sum)
+        / summary.hmm_reports.max(1) as f64;
+    summary.state_log_likelihood = state_hmms.1.iter().map(|r| (r.initial_log_likelihood, r.final_log_likelihood)).fold(
+        (0.0, 0.0),
+        |a, b| (a.0 + b.0, a.1 + b.1),
+    );
+    summary.sequence_log_likelihood = seq_stats.log_likelihood;
+    let model = Model {
+        frontend: settings.frontend.clone(),
+        codebooks,
+        states: states.shapes.clone(),
+        sequences: clustered.representatives.iter().map(|r| r.faces).collect(),
+        silence_shape,
+        layout: FaceLayout {
+            nose_tip: prepare::mean_nose(&prepared),
+            closed_lip_height,
+        },
+        units,
+        provenance: Provenance {
+            corpus: format!("{corpus_name} ({} clips)", clips.len()),
+            settings_json: serde_json::to_string(settings).unwrap_or_default(),
+            voiced_frames: summary.voiced_frames as u64,
+            windows: summary.windows as u64,
+        },
+    };
+    model.validate().map_err(|e| TrainError::Settings(e.to_string()))?;
+    summary.seconds = started.elapsed().as_secs_f64();
+    Ok((model, summary))
+}
+
+fn quantise_frame(codebooks: &[Codebook], f: &crate::features::FeatureFrame) -> [u8; 5] {
+    let mut out = [0u8; 5];
+    for (g, o) in out.iter_mut().enumerate() {
+        let a = GROUP_OFFSETS[g];
+        *o = codebooks[g].encode(&f[a..a + GROUP_DIMS[g]]);
+    }
+    out
+}
+
+/// k-means++ codebook of group `g` over the acoustic frames of voiced faces (evenly subsampled).
+fn train_codebook(prepared: &[PreparedClip], g: usize, settings: &TrainSettings) -> Codebook {
+    let dims = GROUP_DIMS[g];
+    let a = GROUP_OFFSETS[g];
+    let total: usize = prepared.iter().map(|p| p.voiced_acoustic_frames().count()).sum();
+    let stride = total.div_ceil(settings.vq_max_samples.max(1)).max(1);
+    let mut data = Vec::with_capacity((total / stride + 1) * dims);
+    let mut i = 0usize;
+    for p in prepared {
+        for k in p.voiced_acoustic_frames() {
+            if i % stride == 0 {
+                data.extend_from_slice(&p.features[k][a..a + dims]);
+            }
+            i += 1;
+        }
+    }
+    let result = kmeans(
+        &data,
+        dims,
+        &KMeansSettings {
+            k: settings.codebook_sizes[g],
+            max_iterations: settings.kmeans_iterations,
+            tolerance: 1e-5,
+            seed: settings.seed.wrapping_add(g as u64),
+        },
+    );
+    Codebook { dims, centroids: result.centroids }
+}

@@ -1,0 +1,87 @@
+//! `lipsync eval`.
+
+use super::train_cmd::load_split;
+use super::{read_model, CliError};
+use crate::corpus::{Clip, Split};
+use crate::eval::{evaluate, EvalSettings};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `lipsync eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// Corpus whose test split is scored; repeatable.
+    #[arg(long, required = true)]
+    corpus: Vec<PathBuf>,
+    /// Model file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Corpora whose training split fits the baselines (default: the --corpus ones).
+    #[arg(long)]
+    train_corpus: Vec<PathBuf>,
+    /// Only clips of this language (`en`), or not of it (`!en`).
+    #[arg(long)]
+    language: Option<String>,
+    /// Real time with adaptive means instead of calibration on another clip of the speaker.
+    #[arg(long)]
+    adaptive: bool,
+    /// Skip the baselines.
+    #[arg(long)]
+    no_baselines: bool,
+    /// Print every clip's scores.
+    #[arg(long)]
+    per_clip: bool,
+    /// Write the full report as JSON.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn keep_language(clips: Vec<Clip>, filter: &Option<String>) -> Vec<Clip> {
+    match filter.as_deref() {
+        None => clips,
+        Some(f) => match f.strip_prefix('!') {
+            Some(not) => clips.into_iter().filter(|c| c.info.language != not).collect(),
+            None => clips.into_iter().filter(|c| c.info.language == f).collect(),
+        },
+    }
+}
+
+pub fn run(args: EvalArgs) -> Result<(), CliError> {
+    let model = read_model(&args.model)?;
+    let (test, _) = load_split(&args.corpus, Split::Test)?;
+    let test = keep_language(test, &args.language);
+    let train = if args.no_baselines {
+        Vec::new()
+    } else {
+        let dirs = if args.train_corpus.is_empty() { &args.corpus } else { &args.train_corpus };
+        load_split(dirs, Split::Train)?.0
+    };
+    let settings = EvalSettings {
+        realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
+        skip_baselines: args.no_baselines,
+        ..EvalSettings::default()
+    };
+    let started = std::time::Instant::now();
+    let report = evaluate(&model, &train, &test, &settings).map_err(|e| CliError::Message(e.to_string()))?;
+    if args.per_clip {
+        for (mode, scores) in &report.clips {
+            for s in scores {
+                println!("{mode:>16} {:>14} r_h {:+.3} r_w {:+.3} rmse {:.4}", s.clip, s.lip_height_r, s.lip_width_r, s.rmse);
+            }
+        }
+    }
+    println!("{} test clips, {:.1} s", test.len(), started.elapsed().as_secs_f64());
+    println!("| mode | lip-height r | lip-width r | landmark RMSE | silence / sequence / state |");
+    println!("|---|---|---|---|---|");
+    for s in &report.summary {
+        println!(
+            "| {} | {:.3} | {:.3} | {:.4} | {:.2} / {:.2} / {:.2} |",
+            s.mode, s.lip_height_r, s.lip_width_r, s.rmse, s.sources[0], s.sources[1], s.sources[2]
+        );
+    }
+    if let Some(p) = &args.out {
+        let json = serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;
+        std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
+    }
+    Ok(())
+}

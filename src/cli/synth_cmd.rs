@@ -1,0 +1,113 @@
+//! `lipsync synth`.
+
+use super::{read_model, CliError};
+use crate::audio::decode::decode_file;
+use crate::decoding::{synthesize, DecodeSettings, FaceFrame, RealtimeSynth, SearchKind};
+use crate::features::Normalisation;
+use crate::output::{mouth_cues, to_csv, to_json, to_rhubarb_json, to_rhubarb_tsv, ShapeStats};
+use crate::smoothing::SmoothingSettings;
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Search {
+    Paper,
+    Exact,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Format {
+    Csv,
+    Json,
+    /// Rhubarb Lip Sync JSON mouth cues.
+    Rhubarb,
+    /// Rhubarb Lip Sync TSV mouth cues.
+    RhubarbTsv,
+}
+
+/// Arguments of `lipsync synth`.
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// Input audio (WAV, MP3, OGG Vorbis, FLAC).
+    input: PathBuf,
+    /// Model file (.lsm).
+    #[arg(long)]
+    model: PathBuf,
+    /// Use the real-time decoder (R = 1, one level) instead of offline synthesis.
+    #[arg(long)]
+    realtime: bool,
+    /// Offline search: the paper's bounded level building or the exact search.
+    #[arg(long, value_enum, default_value = "exact")]
+    search: Search,
+    /// Real time: calibrate on the first SECONDS of input (the paper); default adaptive means.
+    #[arg(long, value_name = "SECONDS")]
+    calibrate: Option<f32>,
+    /// Turn smoothing off.
+    #[arg(long)]
+    no_smooth: bool,
+    /// Output file; the format follows the extension unless --format is given.
+    #[arg(long)]
+    out: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum)]
+    format: Option<Format>,
+}
+
+/// Offline or real-time synthesis of a whole file, as the CLI and the tests run it.
+pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliError> {
+    let model = read_model(&args.model)?;
+    let audio = decode_file(&args.input).map_err(|e| CliError::at(&args.input, e))?;
+    let smoothing = if args.no_smooth { SmoothingSettings::off() } else { SmoothingSettings::default() };
+    if args.realtime {
+        let norm = match args.calibrate {
+            Some(seconds) => Normalisation::Calibrate { seconds },
+            None => crate::decoding::realtime::adaptive(),
+        };
+        let mut synth = RealtimeSynth::new(model, audio.sample_rate, norm, smoothing, 2)
+            .map_err(|e| CliError::at(&args.input, e))?;
+        let mut frames = Vec::new();
+        for block in audio.samples.chunks(128) {
+            synth.push(block, &mut |f: &FaceFrame| frames.push(*f));
+        }
+        synth.push(&vec![0.0; audio.sample_rate as usize / 10], &mut |f: &FaceFrame| frames.push(*f));
+        let faces = (audio.samples.len() as u64 * 25).div_ceil(audio.sample_rate as u64);
+        frames.truncate(faces as usize);
+        Ok(frames)
+    } else {
+        let decode = DecodeSettings {
+            search: if args.search == Search::Paper { SearchKind::Paper } else { SearchKind::Exact },
+            ..DecodeSettings::default()
+        };
+        let track = synthesize(&model, &audio.samples, audio.sample_rate, &decode, &smoothing)
+            .map_err(|e| CliError::at(&args.input, e))?;
+        Ok(track.frames)
+    }
+}
+
+pub fn run(args: SynthArgs) -> Result<(), CliError> {
+    let format = args.format.unwrap_or_else(|| {
+        match args.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("json") => Format::Json,
+            Some("tsv") => Format::RhubarbTsv,
+            _ => Format::Csv,
+        }
+    });
+    let frames = synthesize_file(&args)?;
+    let text = match format {
+        Format::Csv => to_csv(&frames),
+        Format::Json => to_json(&frames),
+        Format::Rhubarb | Format::RhubarbTsv => {
+            let model = read_model(&args.model)?;
+            let cues = mouth_cues(&frames, &ShapeStats::of_model(&model));
+            if format == Format::Rhubarb {
+                to_rhubarb_json(&cues, &args.input.display().to_string())
+            } else {
+                to_rhubarb_tsv(&cues)
+            }
+        }
+    };
+    std::fs::write(&args.out, text).map_err(|e| CliError::at(&args.out, e))?;
+    let voiced = frames.iter().filter(|f| f.source.kind() != "silence").count();
+    println!("wrote {} frames ({} voiced) to {}", frames.len(), voiced, args.out.display());
+    Ok(())
+}

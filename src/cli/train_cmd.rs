@@ -1,0 +1,141 @@
+//! `lipsync train`.
+
+use super::progress::Bars;
+use super::CliError;
+use crate::corpus::{load_all, open_corpus, Clip, Split};
+use crate::training::{train, TrainSettings};
+use clap::Args;
+use indicatif::ProgressBar;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `lipsync train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Corpus directory; repeat to train on several corpora together.
+    #[arg(long, required = true)]
+    corpus: Vec<PathBuf>,
+    /// Where to write the model (.lsm).
+    #[arg(long)]
+    out: PathBuf,
+    /// JSON file with training settings (any subset of fields; flags below override it).
+    #[arg(long)]
+    settings: Option<PathBuf>,
+    /// Codebook size for all five feature groups.
+    #[arg(long)]
+    codebook: Option<usize>,
+    /// Number of face states.
+    #[arg(long)]
+    states: Option<usize>,
+    /// Number of face sequences.
+    #[arg(long)]
+    sequences: Option<usize>,
+    /// Windows used to cluster sequences.
+    #[arg(long)]
+    cluster_windows: Option<usize>,
+    /// Weight of face shapes in the sequence distance.
+    #[arg(long)]
+    face_weight: Option<f32>,
+    /// Weight of acoustics in the sequence distance.
+    #[arg(long)]
+    acoustic_weight: Option<f32>,
+    /// RMS landmark distance (eye-corner units) for a window to train a sequence.
+    #[arg(long)]
+    similarity: Option<f32>,
+    /// Most windows per sequence.
+    #[arg(long)]
+    max_windows: Option<usize>,
+    /// Seed of all random choices.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Store exact f32 emission tables instead of 8-bit levels.
+    #[arg(long)]
+    exact_tables: bool,
+    /// Also write the training summary as JSON here.
+    #[arg(long)]
+    summary: Option<PathBuf>,
+}
+
+pub(crate) fn load_split(dirs: &[PathBuf], split: Split) -> Result<(Vec<Clip>, String), CliError> {
+    let mut clips = Vec::new();
+    let mut names = Vec::new();
+    for dir in dirs {
+        let corpus = open_corpus(dir).map_err(|e| CliError::at(dir, e))?;
+        let total = corpus.clips_in(split).count() as u64;
+        let bar = ProgressBar::new(total).with_message(format!("loading {}", dir.display()));
+        let loaded = load_all(&corpus, Some(split), |_, _| bar.inc(1)).map_err(|e| CliError::at(dir, e))?;
+        bar.finish_and_clear();
+        eprintln!("{}: {} {split} clips", dir.display(), loaded.len());
+        clips.extend(loaded);
+        names.push(dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned()));
+    }
+    Ok((clips, names.join("+")))
+}
+
+fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
+    let mut s = match &args.settings {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| CliError::at(p, e))?;
+            serde_json::from_str(&text).map_err(|e| CliError::at(p, e))?
+        }
+        None => TrainSettings::default(),
+    };
+    if let Some(k) = args.codebook {
+        s.codebook_sizes = [k; 5];
+    }
+    macro_rules! set {
+        ($field:ident, $arg:ident) => {
+            if let Some(v) = args.$arg {
+                s.$field = v;
+            }
+        };
+    }
+    set!(face_states, states);
+    set!(sequences, sequences);
+    set!(cluster_windows, cluster_windows);
+    set!(face_weight, face_weight);
+    set!(acoustic_weight, acoustic_weight);
+    set!(similarity_threshold, similarity);
+    set!(max_windows, max_windows);
+    set!(seed, seed);
+    Ok(s)
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| CliError::at(parent, e))?;
+    }
+    std::fs::write(path, bytes).map_err(|e| CliError::at(path, e))
+}
+
+pub fn run(args: TrainArgs) -> Result<(), CliError> {
+    let settings = settings_from(&args)?;
+    let (clips, name) = load_split(&args.corpus, Split::Train)?;
+    let (model, summary) =
+        train(&clips, &name, &settings, &Bars::new()).map_err(|e| CliError::Message(format!("training failed: {e}")))?;
+    let bytes = crate::model::to_bytes(&model, !args.exact_tables).map_err(|e| CliError::Message(e.to_string()))?;
+    write_file(&args.out, &bytes)?;
+    eprintln!(
+        "trained on {} clips: {} face frames, {} voiced, {} windows; {} sequences (training windows mean {:.0}, min {}); \
+         {} HMMs, {:.1} Baum-Welch iterations on average; log-likelihood states {:.4e} -> {:.4e}, sequences {:.4e} -> {:.4e}; {:.1} s",
+        summary.clips,
+        summary.face_frames,
+        summary.voiced_frames,
+        summary.windows,
+        summary.sequences,
+        summary.mean_training_windows,
+        summary.min_training_windows,
+        summary.hmm_reports,
+        summary.mean_iterations,
+        summary.state_log_likelihood.0,
+        summary.state_log_likelihood.1,
+        summary.sequence_log_likelihood.0,
+        summary.sequence_log_likelihood.1,
+        summary.seconds
+    );
+    println!("wrote {} ({} bytes)", args.out.display(), bytes.len());
+    if let Some(p) = &args.summary {
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Message(e.to_string()))?;
+        write_file(p, json.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,137 @@
+//! Offline synthesis of a whole recording.
+
+use super::process_path::Prev;
+use super::search::search_segment;
+use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
+use crate::face::FaceShape;
+use crate::features::{self, FeatureError, FeatureFrame, GROUP_DIMS, GROUP_OFFSETS};
+use crate::model::Model;
+use crate::smoothing::{smooth_offline, SmoothingSettings};
+use thiserror::Error;
+
+/// Why synthesis failed.
+#[derive(Debug, Error)]
+pub enum SynthError {
+    /// The audio could not be analysed.
+    #[error("audio analysis failed: {0}")]
+    Features(#[from] FeatureError),
+    /// The input has no complete acoustic frame.
+    #[error("the audio is too short to synthesise ({samples} samples at {sample_rate} Hz; at least 40 ms needed)")]
+    TooShort {
+        /// Samples given.
+        samples: usize,
+        /// Their rate.
+        sample_rate: u32,
+    },
+}
+
+/// A synthesised face track.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// One frame per 40 ms.
+    pub frames: Vec<FaceFrame>,
+    /// The shapes before smoothing (for the paper's Figure 3B).
+    pub unsmoothed: Vec<FaceShape>,
+    /// The silence threshold used (log energy).
+    pub threshold: f32,
+}
+
+/// Quantises one feature frame with the model's five codebooks.
+#[inline]
+pub fn encode(model: &Model, frame: &FeatureFrame) -> [u8; 5] {
+    let mut out = [0u8; 5];
+    for (g, o) in out.iter_mut().enumerate() {
+        let a = GROUP_OFFSETS[g];
+        *o = model.codebooks[g].encode(&frame[a..a + GROUP_DIMS[g]]);
+    }
+    out
+}
+
+/// Voiced flag of every face frame: at least `voiced_min` of its acoustic frames are voiced.
+pub fn face_voicing(voiced: &[bool], faces: usize, voiced_min: usize) -> Vec<bool> {
+    (0..faces)
+        .map(|j| {
+            let a = (j * FRAMES_PER_FACE).min(voiced.len());
+            let b = ((j + 1) * FRAMES_PER_FACE).min(voiced.len());
+            voiced[a..b].iter().filter(|&&v| v).count() >= voiced_min.max(1)
+        })
+        .collect()
+}
+
+/// Decodes quantised symbols (4 per face frame) into unsmoothed frames, segment by segment.
+pub fn decode_symbols(
+    model: &Model,
+    settings: &DecodeSettings,
+    symbols: &[[u8; 5]],
+    voiced_faces: &[bool],
+) -> Vec<FaceFrame> {
+    let faces = voiced_faces.len().min(symbols.len() / FRAMES_PER_FACE);
+    let mut frames: Vec<FaceFrame> = (0..faces)
+        .map(|j| FaceFrame {
+            index: j as u64,
+            shape: model.silence_shape,
+            source: Source::Silence,
+            log_prob: 0.0,
+        })
+        .collect();
+    let mut j = 0;
+    while j < faces {
+        if !voiced_faces[j] {
+            j += 1;
+            continue;
+        }
+        let start = j;
+        while j < faces && voiced_faces[j] {
+            j += 1;
+        }
+        let obs = &symbols[start * FRAMES_PER_FACE..j * FRAMES_PER_FACE];
+        for line in search_segment(model, settings, obs, Prev::Silent) {
+            let per_frame = line.choice.score / line.len as f32;
+            for k in 0..line.len {
+                let (shape, source) = match line.choice.next {
+                    Prev::Sequence { seq, end } => {
+                        let pos = end as usize - line.len + k;
+                        (
+                            model.sequences[seq as usize][pos],
+                            Source::Sequence { sequence: seq, position: pos as u8 },
+                        )
+                    }
+                    Prev::State(n) => (model.states[n as usize], Source::State { state: n }),
+                    Prev::Silent => (model.silence_shape, Source::Silence),
+                };
+                let f = &mut frames[start + line.start + k];
+                f.shape = shape;
+                f.source = source;
+                f.log_prob = per_frame;
+            }
+        }
+    }
+    frames
+}
+
+/// Synthesises the face track of `samples` (mono, `sample_rate` Hz).
+pub fn synthesize(
+    model: &Model,
+    samples: &[f32],
+    sample_rate: u32,
+    decode: &DecodeSettings,
+    smoothing: &SmoothingSettings,
+) -> Result<Track, SynthError> {
+    let analysis = features::analyse(samples, sample_rate, &model.frontend)?;
+    if analysis.features.is_empty() {
+        return Err(SynthError::TooShort { samples: samples.len(), sample_rate });
+    }
+    let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
+    let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
+    let last = symbols[symbols.len() - 1];
+    symbols.resize(faces * FRAMES_PER_FACE, last);
+    let voiced_faces = face_voicing(&analysis.voiced, faces, decode.voiced_min);
+    let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces);
+    let unsmoothed: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
+    let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
+    let smoothed = smooth_offline(&unsmoothed, &sources, smoothing, model.layout.closed_lip_height);
+    for (f, s) in frames.iter_mut().zip(smoothed) {
+        f.shape = s;
+    }
+    Ok(Track { frames, unsmoothed, threshold: analysis.threshold })
+}

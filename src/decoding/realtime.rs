@@ -1,0 +1,149 @@
+//! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
+
+use super::offline::encode;
+use super::process_path::{decide, window_best, Prev};
+use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
+use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd};
+use crate::model::Model;
+use crate::smoothing::{RealtimeSmoother, SmoothingSettings};
+
+/// Time constant of the adaptive normalisation used when no calibration is given, in seconds.
+pub const ADAPTIVE_SECONDS: f32 = 3.0;
+
+/// The adaptive normalisation (running means, no calibration) with [`ADAPTIVE_SECONDS`].
+pub fn adaptive() -> Normalisation {
+    Normalisation::Adaptive { time_constant_s: ADAPTIVE_SECONDS }
+}
+
+/// Decodes a stream of feature frames, one face per four frames, carrying (PrevS, PrevT).
+#[derive(Clone, Debug)]
+pub struct RealtimeDecoder {
+    settings: DecodeSettings,
+    prev: Prev,
+    window: [[u8; 5]; FRAMES_PER_FACE],
+    filled: usize,
+    voiced: usize,
+    next_index: u64,
+    smoother: RealtimeSmoother,
+}
+
+impl RealtimeDecoder {
+    /// A decoder for `model` with the paper's real-time settings (R = 1, one level).
+    pub fn new(model: &Model, voiced_min: usize, smoothing: SmoothingSettings) -> Self {
+        let settings = DecodeSettings {
+            search_range: 1,
+            max_levels: 1,
+            part_frames: 1,
+            voiced_min,
+            ..DecodeSettings::default()
+        };
+        Self {
+            settings,
+            prev: Prev::Silent,
+            window: [[0; 5]; FRAMES_PER_FACE],
+            filled: 0,
+            voiced: 0,
+            next_index: 0,
+            smoother: RealtimeSmoother::new(smoothing, model.layout.closed_lip_height),
+        }
+    }
+
+    /// Starts over (no previous line, no partial frame).
+    pub fn reset(&mut self) {
+        self.prev = Prev::Silent;
+        self.filled = 0;
+        self.voiced = 0;
+        self.next_index = 0;
+        self.smoother.reset();
+    }
+
+    /// Feeds one 10 ms feature frame; every fourth returns a face.
+    pub fn push(&mut self, model: &Model, frame: &StreamFrame) -> Option<FaceFrame> {
+        self.window[self.filled] = encode(model, &frame.features);
+        self.filled += 1;
+        if frame.voiced && !frame.calibrating {
+            self.voiced += 1;
+        }
+        if self.filled < FRAMES_PER_FACE {
+            return None;
+        }
+        let voiced = self.voiced >= self.settings.voiced_min.max(1);
+        self.filled = 0;
+        self.voiced = 0;
+        let (shape, source, log_prob) = if voiced {
+            let best = window_best(model, &self.settings, &self.window, 1);
+            let choice = decide(model, self.prev, &self.window, 1, &best);
+            self.prev = choice.next;
+            match choice.next {
+                Prev::Sequence { seq, end } => {
+                    let pos = end as usize - 1;
+                    (
+                        model.sequences[seq as usize][pos],
+                        Source::Sequence { sequence: seq, position: pos as u8 },
+                        choice.score,
+                    )
+                }
+                Prev::State(n) => (model.states[n as usize], Source::State { state: n }, choice.score),
+                Prev::Silent => (model.silence_shape, Source::Silence, 0.0),
+            }
+        } else {
+            self.prev = Prev::Silent;
+            (model.silence_shape, Source::Silence, 0.0)
+        };
+        let index = self.next_index;
+        self.next_index += 1;
+        Some(FaceFrame { index, shape: self.smoother.push(shape, source), source, log_prob })
+    }
+}
+
+/// Audio in, faces out: the streaming front end and the real-time decoder together.
+///
+/// Allocates nothing after construction.
+pub struct RealtimeSynth {
+    model: Model,
+    frontend: StreamingFrontEnd,
+    decoder: RealtimeDecoder,
+}
+
+impl RealtimeSynth {
+    /// A real-time synthesiser for input at `sample_rate` with the given normalisation
+    /// (calibration, adaptive or fixed means and threshold).
+    pub fn new(
+        model: Model,
+        sample_rate: u32,
+        normalisation: Normalisation,
+        smoothing: SmoothingSettings,
+        voiced_min: usize,
+    ) -> Result<Self, FeatureError> {
+        let frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
+        let decoder = RealtimeDecoder::new(&model, voiced_min, smoothing);
+        Ok(Self { model, frontend, decoder })
+    }
+
+    /// The model in use.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Progress of the calibration period, 0..1 (1 when not calibrating).
+    pub fn calibration_progress(&self) -> f32 {
+        self.frontend.calibration_progress()
+    }
+
+    /// Pushes samples; `sink` receives every completed face.
+    pub fn push(&mut self, samples: &[f32], sink: &mut impl FnMut(&FaceFrame)) {
+        let model = &self.model;
+        let decoder = &mut self.decoder;
+        self.frontend.push(samples, &mut |frame: &StreamFrame| {
+            if let Some(face) = decoder.push(model, frame) {
+                sink(&face);
+            }
+        });
+    }
+
+    /// Starts over with the same calibration settings.
+    pub fn reset(&mut self) {
+        self.frontend.reset();
+        self.decoder.reset();
+    }
+}

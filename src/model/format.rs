@@ -1,0 +1,207 @@
+//! The `.lsm` model file: a small header, a postcard payload and a CRC-32.
+//!
+//! Layout (little-endian): `b"LSM\x1a"` | format version `u16` | payload length `u32` | payload |
+//! CRC-32 of the payload `u32`. The payload is a postcard-encoded [`StoredModel`]: the [`Model`]
+//! with its emission tables quantised to 8 bits (see `docs/model-format.md`).
+
+use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
+use crate::face::FaceShape;
+use crate::features::FrontEndConfig;
+use crate::quantise::Codebook;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// File signature.
+pub const MAGIC: [u8; 4] = *b"LSM\x1a";
+/// Format version written by this build; files with a higher version are refused.
+pub const FORMAT_VERSION: u16 = 1;
+const HEADER_LEN: usize = 4 + 2 + 4;
+const CRC_LEN: usize = 4;
+
+/// Why a model could not be read or is unusable.
+#[derive(Debug, Error, PartialEq)]
+pub enum ModelError {
+    /// The data does not start with the model signature.
+    #[error("not a lipsync-hmm model (the file does not start with the LSM signature)")]
+    NotAModel,
+    /// Written by a newer version of lipsync-hmm.
+    #[error("model format version {found} is newer than this build supports ({supported}); update lipsync-hmm")]
+    NewerVersion {
+        /// Version in the file.
+        found: u16,
+        /// Highest version this build reads.
+        supported: u16,
+    },
+    /// The file ends early.
+    #[error("model file is truncated: {expected} bytes expected, {actual} present")]
+    Truncated {
+        /// Bytes the header announces.
+        expected: usize,
+        /// Bytes present.
+        actual: usize,
+    },
+    /// The checksum does not match the payload.
+    #[error("model file is corrupted (checksum {found:08x}, expected {expected:08x})")]
+    Corrupted {
+        /// Checksum stored in the file.
+        expected: u32,
+        /// Checksum of the payload read.
+        found: u32,
+    },
+    /// The payload does not decode.
+    #[error("model payload does not decode: {0}")]
+    Decode(String),
+    /// The model decodes but its parts do not fit together.
+    #[error("model is inconsistent: {0}")]
+    Inconsistent(String),
+}
+
+/// Emission log-probabilities of one group, stored either exactly or as 8-bit levels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StoredEmissions {
+    /// Exact f32 values.
+    Exact(Vec<f32>),
+    /// `value = level / 255 * lowest`, where `lowest` is the most negative log-probability.
+    Levels {
+        /// The most negative log-probability in the table (maps to level 255).
+        lowest: f32,
+        /// One level per table entry.
+        levels: Vec<u8>,
+    },
+}
+
+/// One group's tables as stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredGroup {
+    symbols: u16,
+    log_stay: Vec<f32>,
+    log_move: Vec<f32>,
+    emissions: StoredEmissions,
+}
+
+/// The serialised form of a [`Model`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredModel {
+    frontend: FrontEndConfig,
+    codebooks: Vec<Codebook>,
+    states: Vec<FaceShape>,
+    sequences: Vec<[FaceShape; SEQUENCE_LEN]>,
+    silence_shape: FaceShape,
+    layout: FaceLayout,
+    must_end_in_last: bool,
+    groups: Vec<StoredGroup>,
+    provenance: Provenance,
+}
+
+fn quantise(values: &[f32]) -> StoredEmissions {
+    let lowest = values.iter().copied().filter(|v| v.is_finite()).fold(0.0f32, f32::min);
+    if lowest >= 0.0 {
+        return StoredEmissions::Levels { lowest: 0.0, levels: vec![0; values.len()] };
+    }
+    let levels = values
+        .iter()
+        .map(|&v| {
+            let v = if v.is_finite() { v } else { lowest };
+            (v / lowest * 255.0).round().clamp(0.0, 255.0) as u8
+        })
+        .collect();
+    StoredEmissions::Levels { lowest, levels }
+}
+
+fn dequantise(stored: &StoredEmissions) -> Vec<f32> {
+    match stored {
+        StoredEmissions::Exact(v) => v.clone(),
+        StoredEmissions::Levels { lowest, levels } => {
+            levels.iter().map(|&q| q as f32 / 255.0 * lowest).collect()
+        }
+    }
+}
+
+/// Serialises a model. With `quantise_emissions`, emission tables are stored as 8-bit levels.
+pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, ModelError> {
+    model.validate()?;
+    let stored = StoredModel {
+        frontend: model.frontend.clone(),
+        codebooks: model.codebooks.clone(),
+        states: model.states.clone(),
+        sequences: model.sequences.clone(),
+        silence_shape: model.silence_shape,
+        layout: model.layout.clone(),
+        must_end_in_last: model.units.must_end_in_last,
+        groups: model
+            .units
+            .groups
+            .iter()
+            .map(|g| StoredGroup {
+                symbols: g.symbols as u16,
+                log_stay: g.log_stay.clone(),
+                log_move: g.log_move.clone(),
+                emissions: if quantise_emissions {
+                    quantise(&g.log_emit)
+                } else {
+                    StoredEmissions::Exact(g.log_emit.clone())
+                },
+            })
+            .collect(),
+        provenance: model.provenance.clone(),
+    };
+    let payload = postcard::to_allocvec(&stored).map_err(|e| ModelError::Decode(e.to_string()))?;
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + CRC_LEN);
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    out.extend_from_slice(&payload);
+    out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    Ok(out)
+}
+
+/// Parses and validates a model file.
+pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
+    if bytes.len() < MAGIC.len() || bytes[..4] != MAGIC {
+        return Err(ModelError::NotAModel);
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(ModelError::Truncated { expected: HEADER_LEN, actual: bytes.len() });
+    }
+    let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+    if version > FORMAT_VERSION {
+        return Err(ModelError::NewerVersion { found: version, supported: FORMAT_VERSION });
+    }
+    let len = u32::from_le_bytes([bytes[6], bytes[7], bytes[8], bytes[9]]) as usize;
+    let expected = HEADER_LEN.saturating_add(len).saturating_add(CRC_LEN);
+    if bytes.len() < expected {
+        return Err(ModelError::Truncated { expected, actual: bytes.len() });
+    }
+    let payload = &bytes[HEADER_LEN..HEADER_LEN + len];
+    let crc_at = HEADER_LEN + len;
+    let stored_crc = u32::from_le_bytes([bytes[crc_at], bytes[crc_at + 1], bytes[crc_at + 2], bytes[crc_at + 3]]);
+    let crc = crc32fast::hash(payload);
+    if crc != stored_crc {
+        return Err(ModelError::Corrupted { expected: stored_crc, found: crc });
+    }
+    let stored: StoredModel = postcard::from_bytes(payload).map_err(|e| ModelError::Decode(e.to_string()))?;
+    let model = Model {
+        frontend: stored.frontend,
+        codebooks: stored.codebooks,
+        states: stored.states,
+        sequences: stored.sequences,
+        silence_shape: stored.silence_shape,
+        layout: stored.layout,
+        units: UnitTables {
+            groups: stored
+                .groups
+                .iter()
+                .map(|g| GroupTable {
+                    symbols: g.symbols as usize,
+                    log_stay: g.log_stay.clone(),
+                    log_move: g.log_move.clone(),
+                    log_emit: dequantise(&g.emissions),
+                })
+                .collect(),
+            must_end_in_last: stored.must_end_in_last,
+        },
+        provenance: stored.provenance,
+    };
+    model.validate()?;
+    Ok(model)
+}
