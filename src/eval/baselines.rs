@@ -58,8 +58,8 @@ impl LinearMap {
         let mut xty = DMatrix::<f64>::zeros(d + 1, SHAPE_DIMS);
         let mut row = DVector::<f64>::zeros(d + 1);
         for (x, y) in xs.iter().zip(ys) {
-            for i in 0..d {
-                row[i] = (x[i] - mean[i]) / scale[i];
+            for (i, ((v, m), sc)) in x.iter().zip(&mean).zip(&scale).enumerate() {
+                row[i] = (v - m) / sc;
             }
             row[d] = 1.0;
             xtx.ger(1.0, &row, &row, 1.0);

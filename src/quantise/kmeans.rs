@@ -39,7 +39,7 @@ pub struct KMeansResult {
 #[cfg(not(target_arch = "wasm32"))]
 pub fn kmeans(data: &[f32], dims: usize, settings: &KMeansSettings) -> KMeansResult {
     use rayon::prelude::*;
-    let rows = if dims == 0 { 0 } else { data.len() / dims };
+    let rows = data.len().checked_div(dims).unwrap_or(0);
     let k = settings.k.max(1);
     if rows == 0 {
         return KMeansResult {

@@ -18,11 +18,7 @@ pub struct Codebook {
 impl Codebook {
     /// Number of centroids (the alphabet size of the HMMs fed by this codebook).
     pub fn len(&self) -> usize {
-        if self.dims == 0 {
-            0
-        } else {
-            self.centroids.len() / self.dims
-        }
+        self.centroids.len().checked_div(self.dims).unwrap_or(0)
     }
 
     /// True when the codebook has no centroid.
