@@ -1,0 +1,160 @@
+//! Mean normalisation (paper, section 3.2 and 4.3): subtract the input's mean energy and MFCCs.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::MeanScope;
+use super::error::FeatureError;
+use super::{RawFrame, RAW_DIMS};
+
+/// How a [`StreamingFrontEnd`](super::StreamingFrontEnd) obtains its means and silence threshold.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Normalisation {
+    /// Known in advance, e.g. from [`analyse`](super::analyse) of earlier speech by the same
+    /// speaker and microphone. Streaming output then equals the batch output exactly.
+    Fixed {
+        /// Means to subtract (`[log_energy, c1..c12]`).
+        means: RawFrame,
+        /// Silence threshold on log energy.
+        threshold: f32,
+    },
+    /// The paper's real-time mode: the first `seconds` of input give the threshold and the means,
+    /// computed exactly as the batch analysis would on those frames. Until then frames are
+    /// flagged `calibrating` and normalised with provisional running values.
+    Calibrate {
+        /// Length of the calibration period.
+        seconds: f32,
+    },
+    /// No calibration: running means (exponential, after a plain average for the first
+    /// `time_constant_s`) and a threshold from an energy histogram that fades with the same time
+    /// constant.
+    Adaptive {
+        /// Time constant of the running means and of the fading histogram, in seconds.
+        time_constant_s: f32,
+    },
+}
+
+impl Normalisation {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        let bad = |field, value: f32| FeatureError::InvalidConfig {
+            field,
+            reason: format!("is {value}, must lie in 0.1..=600 seconds"),
+        };
+        match *self {
+            Normalisation::Fixed { means, threshold } => {
+                if means.iter().all(|m| m.is_finite()) && threshold.is_finite() {
+                    Ok(())
+                } else {
+                    Err(FeatureError::InvalidConfig {
+                        field: "Normalisation::Fixed",
+                        reason: "means and threshold must be finite".into(),
+                    })
+                }
+            }
+            Normalisation::Calibrate { seconds } if !(0.1..=600.0).contains(&seconds) => {
+                Err(bad("Normalisation::Calibrate::seconds", seconds))
+            }
+            Normalisation::Adaptive { time_constant_s }
+                if !(0.1..=600.0).contains(&time_constant_s) =>
+            {
+                Err(bad(
+                    "Normalisation::Adaptive::time_constant_s",
+                    time_constant_s,
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Mean of the frames selected by `scope`: voiced frames (all frames when none is voiced), or
+/// all frames. Zero for no frames. Sums in f64 in frame order, so the result is deterministic.
+pub fn compute_means(raw: &[RawFrame], voiced: &[bool], scope: MeanScope) -> RawFrame {
+    let any_voiced = voiced.iter().any(|&v| v);
+    let selected = raw
+        .iter()
+        .zip(voiced.iter().chain(std::iter::repeat(&false)))
+        .filter(|(_, &v)| scope == MeanScope::AllFrames || !any_voiced || v)
+        .map(|(f, _)| f);
+    mean_of(selected)
+}
+
+/// Means over the frames of `raw` selected by `scope` with the voiced test `energy >= threshold`.
+pub(crate) fn compute_means_with_threshold(
+    raw: &[RawFrame],
+    threshold: f32,
+    scope: MeanScope,
+) -> RawFrame {
+    let any_voiced = raw.iter().any(|f| f[0] >= threshold);
+    let selected = raw
+        .iter()
+        .filter(|f| scope == MeanScope::AllFrames || !any_voiced || f[0] >= threshold);
+    mean_of(selected)
+}
+
+fn mean_of<'a>(frames: impl Iterator<Item = &'a RawFrame>) -> RawFrame {
+    let mut sum = [0.0f64; RAW_DIMS];
+    let mut count = 0u64;
+    for f in frames {
+        for (s, &x) in sum.iter_mut().zip(f) {
+            *s += f64::from(x);
+        }
+        count += 1;
+    }
+    let mut mean = [0.0f32; RAW_DIMS];
+    if count > 0 {
+        for (m, s) in mean.iter_mut().zip(sum) {
+            *m = (s / count as f64) as f32;
+        }
+    }
+    mean
+}
+
+/// Subtracts `means` from every dimension of `frame`.
+pub fn subtract(frame: &RawFrame, means: &RawFrame) -> RawFrame {
+    let mut out = *frame;
+    for (x, m) in out.iter_mut().zip(means) {
+        *x -= m;
+    }
+    out
+}
+
+/// A running mean: the plain average of the first `horizon` frames, then an exponential average
+/// with time constant `horizon` frames.
+#[derive(Clone, Debug)]
+pub(crate) struct RunningMeans {
+    mean: [f64; RAW_DIMS],
+    count: u64,
+    horizon: u64,
+}
+
+impl RunningMeans {
+    /// `horizon` in frames; `u64::MAX` gives a plain cumulative average.
+    pub(crate) fn new(horizon: u64) -> Self {
+        Self {
+            mean: [0.0; RAW_DIMS],
+            count: 0,
+            horizon: horizon.max(1),
+        }
+    }
+
+    pub(crate) fn update(&mut self, frame: &RawFrame) {
+        self.count += 1;
+        let alpha = 1.0 / self.count.min(self.horizon) as f64;
+        for (m, &x) in self.mean.iter_mut().zip(frame) {
+            *m += alpha * (f64::from(x) - *m);
+        }
+    }
+
+    pub(crate) fn count(&self) -> u64 {
+        self.count
+    }
+
+    pub(crate) fn means(&self) -> RawFrame {
+        let mut out = [0.0f32; RAW_DIMS];
+        for (o, &m) in out.iter_mut().zip(&self.mean) {
+            *o = m as f32;
+        }
+        out
+    }
+}

@@ -1,0 +1,229 @@
+//! Silence threshold from the energy histogram (paper, section 3.2), made robust.
+//!
+//! The histogram has fixed absolute bins (dB of mean-square power, from the power floor up
+//! 200 dB), so the same code serves a batch over a whole file, a calibration period and a
+//! slowly fading histogram for adaptive streaming. Frames at the power floor (digital silence)
+//! are silent by definition and are left out: they would form a spike far below the real noise
+//! floor and win the "silence peak". After Gaussian smoothing the two highest well-separated
+//! modes give the threshold as the mean of their energies; a single mode, or none, falls back to
+//! the rules of [`SilenceConfig`].
+
+use super::config::{FrontEndConfig, SilenceConfig};
+
+/// Decibels per natural-log unit of power: `10 / ln 10`.
+const DB_PER_NEPER: f32 = 4.342_944_8;
+/// Span of the histogram above the power floor.
+const RANGE_DB: f32 = 200.0;
+
+/// Converts a level in dB of mean-square power to the front end's log-energy unit (`ln`).
+pub fn db_to_log_energy(db: f32) -> f32 {
+    db / DB_PER_NEPER
+}
+
+/// Converts a log energy (`ln` of mean square) to dB.
+pub fn log_energy_to_db(log_energy: f32) -> f32 {
+    log_energy * DB_PER_NEPER
+}
+
+/// Threshold on log energy (natural log of mean square, as in `RawFrame[0]`) that separates
+/// silent from voiced frames: frames at or above it are voiced.
+pub fn silence_threshold(log_energies: &[f32], cfg: &FrontEndConfig) -> f32 {
+    let mut histogram = EnergyHistogram::new(cfg);
+    for &e in log_energies {
+        histogram.add(e);
+    }
+    histogram.threshold()
+}
+
+/// An energy histogram with preallocated buffers; `add`, `decay` and `threshold` never allocate.
+#[derive(Clone, Debug)]
+pub struct EnergyHistogram {
+    settings: SilenceConfig,
+    floor_db: f32,
+    counts: Vec<f32>,
+    smoothed: Vec<f32>,
+    kernel: Vec<f32>,
+}
+
+impl EnergyHistogram {
+    /// An empty histogram for the silence settings and power floor of `cfg`.
+    pub fn new(cfg: &FrontEndConfig) -> Self {
+        let s = cfg.silence.clone();
+        let bins = libm::ceilf(RANGE_DB / s.bin_db) as usize;
+        let sigma_bins = s.smoothing_db / s.bin_db;
+        let half = libm::ceilf(3.0 * sigma_bins) as usize;
+        let kernel = (0..=2 * half)
+            .map(|i| {
+                let x = i as f32 - half as f32;
+                if sigma_bins > 0.0 {
+                    libm::expf(-0.5 * x * x / (sigma_bins * sigma_bins))
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        Self {
+            floor_db: log_energy_to_db(libm::logf(cfg.power_floor)),
+            counts: vec![0.0; bins],
+            smoothed: vec![0.0; bins],
+            kernel,
+            settings: s,
+        }
+    }
+
+    /// Removes all counts.
+    pub fn clear(&mut self) {
+        self.counts.iter_mut().for_each(|c| *c = 0.0);
+    }
+
+    /// Counts one frame's log energy (frames at the power floor are ignored).
+    pub fn add(&mut self, log_energy: f32) {
+        let offset = (log_energy_to_db(log_energy) - self.floor_db) / self.settings.bin_db;
+        // Offsets below half a bin are the floor itself: digital silence.
+        if !(offset >= 0.5) {
+            return;
+        }
+        let bin = (offset as usize).min(self.counts.len() - 1);
+        self.counts[bin] += 1.0;
+    }
+
+    /// Multiplies all counts by `factor` (an exponentially fading histogram).
+    pub fn decay(&mut self, factor: f32) {
+        for c in &mut self.counts {
+            *c *= factor;
+            // Keep far-faded bins out of the denormal range, which is slow on some CPUs.
+            if *c < 1e-20 {
+                *c = 0.0;
+            }
+        }
+    }
+
+    /// Total weight of the counted frames.
+    pub fn total(&self) -> f32 {
+        self.counts.iter().sum()
+    }
+
+    /// The silence threshold for the frames counted so far, in log-energy units.
+    pub fn threshold(&mut self) -> f32 {
+        db_to_log_energy(self.threshold_db())
+    }
+
+    fn threshold_db(&mut self) -> f32 {
+        self.smooth();
+        let s = &self.settings;
+        let h = &self.smoothed;
+        let Some((primary, primary_height)) = h.iter().copied().enumerate().fold(
+            None,
+            |best: Option<(usize, f32)>, (i, v)| match best {
+                Some((_, b)) if b >= v => best,
+                _ if v > 0.0 => Some((i, v)),
+                _ => best,
+            },
+        ) else {
+            return s.lone_mode_speech_db;
+        };
+
+        let min_gap_bins = s.min_peak_gap_db / s.bin_db;
+        let mut secondary: Option<(usize, f32)> = None;
+        for i in 0..h.len() {
+            let v = h[i];
+            let is_peak = (i == 0 || v > h[i - 1]) && (i + 1 == h.len() || v >= h[i + 1]);
+            if !is_peak || v < s.min_peak_fraction * primary_height {
+                continue;
+            }
+            if i == primary || ((i as f32) - (primary as f32)).abs() < min_gap_bins {
+                continue;
+            }
+            let (lo, hi) = if i < primary {
+                (i, primary)
+            } else {
+                (primary, i)
+            };
+            let valley = h[lo..=hi].iter().copied().fold(f32::INFINITY, f32::min);
+            if valley > s.max_valley_ratio * v {
+                continue;
+            }
+            if secondary.map_or(true, |(_, best)| v > best) {
+                secondary = Some((i, v));
+            }
+        }
+
+        let primary_db = self.peak_db(primary);
+        match secondary {
+            Some((i, _)) => 0.5 * (primary_db + self.peak_db(i)),
+            None if primary_db >= s.lone_mode_speech_db => primary_db - 0.5 * s.lone_mode_gap_db,
+            None => primary_db + 0.5 * s.lone_mode_gap_db,
+        }
+    }
+
+    /// Level of the peak at bin `i`, refined to sub-bin precision by a parabola through it and
+    /// its neighbours.
+    fn peak_db(&self, i: usize) -> f32 {
+        let h = &self.smoothed;
+        let mut offset = 0.0;
+        if i > 0 && i + 1 < h.len() {
+            let (l, c, r) = (h[i - 1], h[i], h[i + 1]);
+            let curvature = l - 2.0 * c + r;
+            if curvature < 0.0 {
+                offset = (0.5 * (l - r) / curvature).clamp(-0.5, 0.5);
+            }
+        }
+        self.floor_db + (i as f32 + 0.5 + offset) * self.settings.bin_db
+    }
+
+    fn smooth(&mut self) {
+        let half = self.kernel.len() / 2;
+        let n = self.counts.len();
+        for (i, out) in self.smoothed.iter_mut().enumerate() {
+            let mut sum = 0.0f32;
+            let lo = i.saturating_sub(half);
+            let hi = (i + half).min(n - 1);
+            for j in lo..=hi {
+                sum += self.counts[j] * self.kernel[j + half - i];
+            }
+            *out = sum;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn energies_db(levels: &[(f32, f32, usize)]) -> Vec<f32> {
+        // Deterministic spread: a triangle-ish pattern around each level.
+        let mut out = Vec::new();
+        for &(centre, spread, count) in levels {
+            for i in 0..count {
+                let u = ((i * 7919) % 1000) as f32 / 1000.0 - 0.5;
+                let v = ((i * 104_729) % 1000) as f32 / 1000.0 - 0.5;
+                out.push(db_to_log_energy(centre + spread * (u + v)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn bimodal_threshold_is_mean_of_peaks() {
+        let cfg = FrontEndConfig::default();
+        let e = energies_db(&[(-60.0, 4.0, 300), (-20.0, 8.0, 700)]);
+        let t = log_energy_to_db(silence_threshold(&e, &cfg));
+        assert!((t - -40.0).abs() < 2.0, "threshold {t} dB");
+    }
+
+    #[test]
+    fn lone_modes_and_empty_input() {
+        let cfg = FrontEndConfig::default();
+        let speech = energies_db(&[(-25.0, 10.0, 500)]);
+        let t = log_energy_to_db(silence_threshold(&speech, &cfg));
+        assert!((t - -40.0).abs() < 2.0, "speech-only threshold {t} dB");
+        let noise = energies_db(&[(-70.0, 3.0, 500)]);
+        let t = log_energy_to_db(silence_threshold(&noise, &cfg));
+        assert!((t - -55.0).abs() < 2.0, "silence-only threshold {t} dB");
+        let t = log_energy_to_db(silence_threshold(&[], &cfg));
+        assert_eq!(t, cfg.silence.lone_mode_speech_db);
+        let floor = [libm::logf(cfg.power_floor); 100];
+        let t = log_energy_to_db(silence_threshold(&floor, &cfg));
+        assert_eq!(t, cfg.silence.lone_mode_speech_db);
+    }
+}

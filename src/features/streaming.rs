@@ -1,0 +1,353 @@
+//! Streaming front end: push sample blocks of any size, receive 10 ms feature frames.
+//!
+//! A frame is analysed as soon as its window is complete and emitted once the delta window has
+//! its lookahead (`delta_window` frames, 0 with causal deltas). With [`Normalisation::Fixed`] the
+//! output is bit-identical to [`analyse`](super::analyse) with the same means and threshold,
+//! whatever the block sizes: both call the same frame analyser on the same window contents, the
+//! same normalisation and the same delta kernel. Nothing is allocated after [`StreamingFrontEnd::new`].
+
+use super::analyser::FrameAnalyser;
+use super::config::{FrontEndConfig, MeanScope};
+use super::deltas::DeltaKernel;
+use super::error::FeatureError;
+use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
+use super::silence::EnergyHistogram;
+use super::timing::FrameTiming;
+use super::{FeatureFrame, RawFrame};
+
+/// One output frame of the streaming front end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamFrame {
+    /// Frame number since the start of the stream (frame `k` is centred at `(10k + 5)` ms).
+    pub index: u64,
+    /// Normalised 27-D features.
+    pub features: FeatureFrame,
+    /// Raw (not normalised) log energy of the frame.
+    pub log_energy: f32,
+    /// `log_energy` is at or above the current silence threshold.
+    pub voiced: bool,
+    /// The frame lies in the calibration period (or the adaptive warm-up): its normalisation is
+    /// provisional.
+    pub calibrating: bool,
+}
+
+enum Mode {
+    Fixed,
+    Calibrate { frames: usize, store: Vec<RawFrame> },
+    Calibrated,
+    Adaptive { decay: f32 },
+}
+
+struct NormState {
+    mode: Mode,
+    scope: MeanScope,
+    means: RawFrame,
+    threshold: f32,
+    histogram: EnergyHistogram,
+    running: RunningMeans,
+    warmup_frames: u64,
+    frames_seen: u64,
+}
+
+impl NormState {
+    fn new(norm: &Normalisation, cfg: &FrontEndConfig) -> Self {
+        let frames_per_second = 1000.0 / f64::from(cfg.frame_ms);
+        let to_frames = |seconds: f32| {
+            (libm::floor(f64::from(seconds) * frames_per_second + 0.5) as u64).max(1)
+        };
+        let mut histogram = EnergyHistogram::new(cfg);
+        let initial_threshold = histogram.threshold();
+        let (mode, means, threshold, warmup_frames, running) = match *norm {
+            Normalisation::Fixed { means, threshold } => {
+                (Mode::Fixed, means, threshold, 0, RunningMeans::new(1))
+            }
+            Normalisation::Calibrate { seconds } => {
+                let frames = to_frames(seconds);
+                (
+                    Mode::Calibrate {
+                        frames: frames as usize,
+                        store: Vec::with_capacity(frames as usize),
+                    },
+                    [0.0; 13],
+                    initial_threshold,
+                    frames,
+                    RunningMeans::new(u64::MAX),
+                )
+            }
+            Normalisation::Adaptive { time_constant_s } => {
+                let horizon = to_frames(time_constant_s);
+                (
+                    Mode::Adaptive {
+                        decay: libm::expf(-1.0 / horizon as f32),
+                    },
+                    [0.0; 13],
+                    initial_threshold,
+                    horizon,
+                    RunningMeans::new(horizon),
+                )
+            }
+        };
+        Self {
+            mode,
+            scope: cfg.mean_scope,
+            means,
+            threshold,
+            histogram,
+            running,
+            warmup_frames,
+            frames_seen: 0,
+        }
+    }
+
+    /// Takes a new raw frame into account before frames are emitted.
+    fn observe(&mut self, raw: &RawFrame) {
+        self.frames_seen += 1;
+        let calibration_done = match &mut self.mode {
+            Mode::Fixed | Mode::Calibrated => return,
+            Mode::Calibrate { frames, store } => {
+                store.push(*raw);
+                store.len() >= *frames
+            }
+            Mode::Adaptive { decay } => {
+                self.histogram.decay(*decay);
+                false
+            }
+        };
+        self.histogram.add(raw[0]);
+        self.track_provisional(raw);
+        if calibration_done {
+            self.finish_calibration();
+        }
+    }
+
+    fn track_provisional(&mut self, raw: &RawFrame) {
+        self.threshold = self.histogram.threshold();
+        let in_scope = self.scope == MeanScope::AllFrames || raw[0] >= self.threshold;
+        if in_scope || self.running.count() == 0 {
+            self.running.update(raw);
+            self.means = self.running.means();
+        }
+    }
+
+    /// Ends the calibration with the frames seen so far (all of them when it ran its course).
+    fn finish_calibration(&mut self) {
+        if let Mode::Calibrate { store, .. } = &self.mode {
+            if store.is_empty() {
+                return;
+            }
+            self.threshold = self.histogram.threshold();
+            self.means = compute_means_with_threshold(store, self.threshold, self.scope);
+            self.mode = Mode::Calibrated;
+        }
+    }
+
+    fn progress(&self) -> f32 {
+        match self.mode {
+            Mode::Fixed | Mode::Calibrated => 1.0,
+            Mode::Calibrate { .. } | Mode::Adaptive { .. } => {
+                (self.frames_seen as f64 / self.warmup_frames as f64).min(1.0) as f32
+            }
+        }
+    }
+
+    fn is_calibrating(&self, index: u64) -> bool {
+        !matches!(self.mode, Mode::Fixed) && index < self.warmup_frames
+    }
+}
+
+/// The streaming front end. See the module documentation.
+pub struct StreamingFrontEnd {
+    cfg: FrontEndConfig,
+    sample_rate: u32,
+    initial: Normalisation,
+    timing: FrameTiming,
+    analyser: FrameAnalyser,
+    kernel: DeltaKernel,
+    ring: Vec<f32>,
+    written: u64,
+    window: Vec<f32>,
+    next_raw: u64,
+    frames: Vec<RawFrame>,
+    next_emit: u64,
+    delta_window: Vec<RawFrame>,
+    norm: NormState,
+    non_finite: u64,
+}
+
+impl StreamingFrontEnd {
+    /// A front end for mono input at `sample_rate`. All buffers are allocated here.
+    pub fn new(
+        sample_rate: u32,
+        cfg: &FrontEndConfig,
+        norm: Normalisation,
+    ) -> Result<Self, FeatureError> {
+        cfg.validate_for_rate(sample_rate)?;
+        norm.validate()?;
+        let timing = FrameTiming::new(sample_rate, cfg);
+        let kernel = DeltaKernel::new(cfg);
+        Ok(Self {
+            analyser: FrameAnalyser::new(sample_rate, cfg),
+            ring: vec![0.0; timing.window_len()],
+            window: vec![0.0; timing.window_len()],
+            frames: vec![[0.0; 13]; kernel.len()],
+            delta_window: vec![[0.0; 13]; kernel.len()],
+            norm: NormState::new(&norm, cfg),
+            initial: norm,
+            kernel,
+            timing,
+            cfg: cfg.clone(),
+            sample_rate,
+            written: 0,
+            next_raw: 0,
+            next_emit: 0,
+            non_finite: 0,
+        })
+    }
+
+    /// Feeds a block of samples (any length, including 0) and hands every completed frame to
+    /// `sink`, in order. NaN and infinite samples are replaced by 0 and counted
+    /// ([`non_finite_samples`](Self::non_finite_samples)). Allocates nothing.
+    pub fn push(&mut self, block: &[f32], sink: &mut impl FnMut(&StreamFrame)) {
+        let ring_len = self.ring.len();
+        let mut rest = block;
+        while !rest.is_empty() {
+            let needed = (self.timing.window_end(self.next_raw) - self.written as i64).max(1);
+            let pos = (self.written % ring_len as u64) as usize;
+            let take = rest.len().min(ring_len - pos).min(needed as usize);
+            for (dst, &x) in self.ring[pos..pos + take].iter_mut().zip(&rest[..take]) {
+                *dst = if x.is_finite() {
+                    x
+                } else {
+                    self.non_finite += 1;
+                    0.0
+                };
+            }
+            self.written += take as u64;
+            rest = &rest[take..];
+            while self.timing.window_end(self.next_raw) <= self.written as i64 {
+                self.analyse_next(sink);
+            }
+        }
+    }
+
+    /// Ends the stream: analyses the frames whose centre lies inside the input (their windows
+    /// zero-padded past the end, as in batch), emits every pending frame (the last frame repeated
+    /// for the delta window, as in batch) and makes the front end ready for a new stream. What
+    /// the normalisation has learnt (calibration, running means) is kept; a calibration that has
+    /// not run its course is completed with the frames it has.
+    pub fn finish(&mut self, sink: &mut impl FnMut(&StreamFrame)) {
+        let total = self.timing.frame_count(self.written);
+        while self.next_raw < total {
+            self.analyse_next(sink);
+        }
+        self.norm.finish_calibration();
+        while self.next_emit < total {
+            self.emit(self.next_emit, total - 1, sink);
+        }
+        self.restart_signal();
+    }
+
+    /// Back to the state right after [`new`](Self::new): signal, normalisation and counters.
+    pub fn reset(&mut self) {
+        self.restart_signal();
+        self.norm = NormState::new(&self.initial, &self.cfg);
+        self.non_finite = 0;
+    }
+
+    /// How far the calibration (or the adaptive warm-up) has come, 0..=1; 1 for fixed
+    /// normalisation.
+    pub fn calibration_progress(&self) -> f32 {
+        self.norm.progress()
+    }
+
+    /// Frames of lookahead the delta window costs (`delta_window`, or 0 with causal deltas).
+    pub fn lookahead_frames(&self) -> usize {
+        self.cfg.lookahead_frames()
+    }
+
+    /// Delay from the end of a frame's step to the moment it is emitted: the half window that
+    /// reaches past the step plus the delta lookahead (27.5 ms with the defaults, 7.5 ms with
+    /// causal deltas).
+    pub fn latency_ms(&self) -> f32 {
+        self.lookahead_frames() as f32 * self.cfg.frame_ms
+            + 0.5 * (self.cfg.window_ms - self.cfg.frame_ms)
+    }
+
+    /// Samples that were NaN or infinite and were replaced by 0 since construction or `reset`.
+    pub fn non_finite_samples(&self) -> u64 {
+        self.non_finite
+    }
+
+    /// The means currently subtracted.
+    pub fn means(&self) -> RawFrame {
+        self.norm.means
+    }
+
+    /// The current silence threshold on log energy.
+    pub fn threshold(&self) -> f32 {
+        self.norm.threshold
+    }
+
+    /// Input sample rate.
+    pub fn sample_rate(&self) -> u32 {
+        self.sample_rate
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &FrontEndConfig {
+        &self.cfg
+    }
+
+    fn restart_signal(&mut self) {
+        self.ring.iter_mut().for_each(|x| *x = 0.0);
+        self.written = 0;
+        self.next_raw = 0;
+        self.next_emit = 0;
+    }
+
+    /// Analyses frame `next_raw` from the ring (zero outside the samples received so far) and
+    /// emits the frame whose lookahead it completes.
+    fn analyse_next(&mut self, sink: &mut impl FnMut(&StreamFrame)) {
+        let k = self.next_raw;
+        let start = self.timing.window_start(k);
+        let ring_len = self.ring.len() as i64;
+        for (j, slot) in self.window.iter_mut().enumerate() {
+            let pos = start + j as i64;
+            *slot = if pos >= 0 && pos < self.written as i64 {
+                self.ring[(pos % ring_len) as usize]
+            } else {
+                0.0
+            };
+        }
+        let raw = self.analyser.analyse(&self.window);
+        let slots = self.frames.len() as u64;
+        self.frames[(k % slots) as usize] = raw;
+        self.next_raw += 1;
+        self.norm.observe(&raw);
+
+        let lookahead = self.lookahead_frames() as u64;
+        if k >= lookahead {
+            self.emit(k - lookahead, k, sink);
+        }
+    }
+
+    /// Emits frame `index`; `last` is the newest frame the delta window may use.
+    fn emit(&mut self, index: u64, last: u64, sink: &mut impl FnMut(&StreamFrame)) {
+        let slots = self.frames.len() as u64;
+        let back = self.kernel.static_index() as u64;
+        for (i, slot) in self.delta_window.iter_mut().enumerate() {
+            let source = (index + i as u64).saturating_sub(back).min(last);
+            *slot = subtract(&self.frames[(source % slots) as usize], &self.norm.means);
+        }
+        let log_energy = self.frames[(index % slots) as usize][0];
+        let frame = StreamFrame {
+            index,
+            features: self.kernel.expand_window(&self.delta_window),
+            log_energy,
+            voiced: log_energy >= self.norm.threshold,
+            calibrating: self.norm.is_calibrating(index),
+        };
+        self.next_emit = index + 1;
+        sink(&frame);
+    }
+}
