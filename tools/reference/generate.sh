@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Regenerates tests/fixtures/frontend/reference_16k.{wav,json}, the reference test vectors of
+# the acoustic front end. Needs python3 (with venv) and espeak-ng; makes its own virtual
+# environment in tools/reference/.venv (git-ignored) on first use.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+venv="$here/.venv"
+if [ ! -x "$venv/bin/python" ]; then
+  echo "creating $venv"
+  python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt"
+"$venv/bin/python" "$here/make_frontend_reference.py"
