@@ -18,6 +18,7 @@ mod filterbank;
 mod normalise;
 mod silence;
 mod streaming;
+pub mod synthetic;
 mod timing;
 
 pub use analyser::FrameAnalyser;

@@ -1,0 +1,204 @@
+//! Reproducible speech-like test signals for tests, benchmarks and the native-equals-wasm check.
+//!
+//! The signal is defined in continuous time (vowels as formant-shaped harmonics of a gliding f0,
+//! fricatives and room noise as sums of fixed sinusoids, raised-cosine fades between segments),
+//! so sampling it at two rates gives the same sound, band-limited to 7.5 kHz (or 0.48 x the
+//! rate when that is lower). Everything is computed with `libm`, so native and wasm builds
+//! produce the same samples.
+
+use core::f64::consts::PI;
+
+/// Segment kinds, with their level in dB of mean-square power.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Vowel {
+        f0_start: f64,
+        f0_end: f64,
+        formants: [f64; 3],
+    },
+    Fricative,
+    Pause,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Segment {
+    start: f64,
+    duration: f64,
+    kind: Kind,
+    level_db: f64,
+}
+
+/// Knuth's MMIX linear congruential generator: tiny, portable, reproducible.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next_unit(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_unit()
+    }
+}
+
+/// Band limit of the test signals.
+const BAND_LIMIT_HZ: f64 = 7_500.0;
+/// Fade at every segment boundary.
+const FADE_S: f64 = 0.015;
+/// Sinusoids in the room noise and in fricatives.
+const NOISE_PARTIALS: usize = 48;
+
+fn plan(seconds: f64, seed: u64) -> Vec<Segment> {
+    let mut rng = Lcg(seed ^ 0x9E37_79B9_7F4A_7C15);
+    let mut segments = Vec::new();
+    let mut t = 0.0;
+    let mut push = |t: &mut f64, duration: f64, kind: Kind, level_db: f64| {
+        segments.push(Segment {
+            start: *t,
+            duration,
+            kind,
+            level_db,
+        });
+        *t += duration;
+    };
+    push(&mut t, 0.3, Kind::Pause, -65.0);
+    while t < seconds {
+        let syllables = 2 + (rng.next_unit() * 4.0) as usize;
+        for _ in 0..syllables {
+            if rng.next_unit() < 0.4 {
+                let d = rng.uniform(0.06, 0.12);
+                let level = rng.uniform(-38.0, -30.0);
+                push(&mut t, d, Kind::Fricative, level);
+            }
+            let f0_start = rng.uniform(95.0, 220.0);
+            let kind = Kind::Vowel {
+                f0_start,
+                f0_end: f0_start * rng.uniform(0.8, 1.25),
+                formants: [
+                    rng.uniform(300.0, 850.0),
+                    rng.uniform(900.0, 2400.0),
+                    rng.uniform(2400.0, 3200.0),
+                ],
+            };
+            let d = rng.uniform(0.12, 0.26);
+            let level = rng.uniform(-26.0, -14.0);
+            push(&mut t, d, kind, level);
+        }
+        let d = rng.uniform(0.15, 0.4);
+        push(&mut t, d, Kind::Pause, -65.0);
+    }
+    segments
+}
+
+fn formant_gain(f: f64, formants: &[f64; 3]) -> f64 {
+    let bandwidths = [90.0, 120.0, 180.0];
+    let mut g = 0.0;
+    for (i, (&centre, &bw)) in formants.iter().zip(&bandwidths).enumerate() {
+        let x = (f - centre) / bw;
+        g += (1.0 / (1.0 + x * x)) / (1 + i) as f64;
+    }
+    // Spectral tilt of the glottal source.
+    g / (1.0 + f / 500.0)
+}
+
+/// Fixed partials of the noise: frequency and phase.
+fn noise_partials(seed: u64, lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    let mut rng = Lcg(seed.wrapping_add(0x2545_F491_4F6C_DD1D));
+    (0..NOISE_PARTIALS)
+        .map(|_| (rng.uniform(lo, hi), rng.uniform(0.0, 2.0 * PI)))
+        .collect()
+}
+
+/// `seconds` of a speech-like signal at `sample_rate`: syllables of vowels (-26..-14 dB) and
+/// fricatives (-38..-30 dB) separated by pauses of room noise (-65 dB), starting with a
+/// 0.3 s pause. The same `seed` gives the same sound at every sample rate.
+pub fn speech_like(sample_rate: u32, seconds: f32, seed: u64) -> Vec<f32> {
+    let rate = f64::from(sample_rate);
+    let seconds = f64::from(seconds.max(0.0));
+    let band = BAND_LIMIT_HZ.min(0.48 * rate);
+    let segments = plan(seconds, seed);
+    let room = noise_partials(seed, 60.0, band);
+    let hiss = noise_partials(seed ^ 1, 2_500.0_f64.min(band * 0.5), band);
+    // RMS of each vowel's harmonic series at its mid f0, so levels come out as planned.
+    let norms: Vec<f64> = segments
+        .iter()
+        .map(|seg| match seg.kind {
+            Kind::Vowel {
+                f0_start,
+                f0_end,
+                formants,
+            } => {
+                let mid_f0 = 0.5 * (f0_start + f0_end);
+                let mut power = 0.0;
+                let mut h = 1.0;
+                while h * mid_f0 < band {
+                    let g = formant_gain(h * mid_f0, &formants);
+                    power += 0.5 * g * g;
+                    h += 1.0;
+                }
+                libm::sqrt(power.max(1e-30))
+            }
+            _ => 1.0,
+        })
+        .collect();
+    let count = libm::floor(seconds * rate) as usize;
+    let mut out = Vec::with_capacity(count);
+    let mut current = 0;
+    for n in 0..count {
+        let t = n as f64 / rate;
+        while current + 1 < segments.len() && t >= segments[current].start + segments[current].duration
+        {
+            current += 1;
+        }
+        let seg = &segments[current];
+        let local = t - seg.start;
+        let fade_in = (local / FADE_S).min(1.0);
+        let fade_out = ((seg.duration - local) / FADE_S).clamp(0.0, 1.0);
+        let fade = 0.25 * (1.0 - libm::cos(PI * fade_in)) * (1.0 - libm::cos(PI * fade_out));
+        let rms = libm::pow(10.0, seg.level_db / 20.0);
+        let value = match seg.kind {
+            Kind::Vowel {
+                f0_start,
+                f0_end,
+                formants,
+            } => {
+                let slope = (f0_end - f0_start) / seg.duration;
+                let f0 = f0_start + slope * local;
+                let phase = 2.0 * PI * (f0_start * local + 0.5 * slope * local * local);
+                let mut sum = 0.0;
+                let mut h = 1.0;
+                while h * f0 < band {
+                    sum += formant_gain(h * f0, &formants) * libm::sin(h * phase);
+                    h += 1.0;
+                }
+                sum / norms[current]
+            }
+            Kind::Fricative => partial_sum(&hiss, t),
+            Kind::Pause => partial_sum(&room, t),
+        };
+        out.push((rms * fade * value) as f32);
+    }
+    out
+}
+
+/// Sum of unit sinusoids scaled to unit mean square.
+fn partial_sum(partials: &[(f64, f64)], t: f64) -> f64 {
+    let mut sum = 0.0;
+    for &(f, phase) in partials {
+        sum += libm::sin(2.0 * PI * f * t + phase);
+    }
+    sum * libm::sqrt(2.0 / partials.len() as f64)
+}
+
+/// Times (start, end) in seconds of the pauses of [`speech_like`] with the same arguments.
+pub fn speech_like_pauses(seconds: f32, seed: u64) -> Vec<(f64, f64)> {
+    plan(f64::from(seconds), seed)
+        .iter()
+        .filter(|s| matches!(s.kind, Kind::Pause))
+        .map(|s| (s.start, s.start + s.duration))
+        .collect()
+}

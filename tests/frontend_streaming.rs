@@ -1,0 +1,304 @@
+//! Streaming front end: equals batch for any block sizes, calibration and adaptive modes,
+//! robustness against bad samples.
+#![cfg(not(target_arch = "wasm32"))]
+
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
+use lipsync_hmm::features::synthetic::speech_like;
+use lipsync_hmm::features::{
+    analyse, compute_means, expand, raw_frames, silence_threshold, subtract, Analysis,
+    FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
+};
+use proptest::prelude::*;
+
+const SECONDS: f32 = 1.6;
+const RATES: [u32; 6] = [8_000, 11_025, 16_000, 22_050, 44_100, 48_000];
+
+fn config(causal: bool) -> FrontEndConfig {
+    FrontEndConfig {
+        causal_deltas: causal,
+        ..FrontEndConfig::default()
+    }
+}
+
+/// Signal and batch analysis per (rate, causal), computed once.
+fn batch(rate: u32, causal: bool) -> (Vec<f32>, Analysis) {
+    static CACHE: OnceLock<Mutex<HashMap<(u32, bool), (Vec<f32>, Analysis)>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+    map.entry((rate, causal))
+        .or_insert_with(|| {
+            let samples = speech_like(rate, SECONDS, 7);
+            let analysis = analyse(&samples, rate, &config(causal)).expect("batch analysis");
+            (samples, analysis)
+        })
+        .clone()
+}
+
+fn stream(
+    front: &mut StreamingFrontEnd,
+    samples: &[f32],
+    blocks: &[usize],
+    finish: bool,
+) -> Vec<StreamFrame> {
+    let mut out = Vec::new();
+    let mut sink = |f: &StreamFrame| out.push(*f);
+    let mut pos = 0;
+    let mut i = 0;
+    while pos < samples.len() {
+        let len = blocks[i % blocks.len()].min(samples.len() - pos);
+        front.push(&samples[pos..pos + len], &mut sink);
+        pos += len;
+        i += 1;
+    }
+    if finish {
+        front.finish(&mut sink);
+    }
+    out
+}
+
+fn assert_equals_batch(frames: &[StreamFrame], analysis: &Analysis) {
+    assert_eq!(frames.len(), analysis.features.len(), "frame count");
+    for (k, f) in frames.iter().enumerate() {
+        assert_eq!(f.index, k as u64);
+        assert_eq!(f.features, analysis.features[k], "features of frame {k}");
+        assert_eq!(f.voiced, analysis.voiced[k], "voiced flag of frame {k}");
+        assert_eq!(f.log_energy, analysis.raw[k][0]);
+        assert!(!f.calibrating);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn streaming_equals_batch_for_any_block_sizes(
+        rate_index in 0..RATES.len(),
+        causal in any::<bool>(),
+        blocks in prop::collection::vec(1usize..=4096, 1..16),
+    ) {
+        let rate = RATES[rate_index];
+        let (samples, analysis) = batch(rate, causal);
+        let norm = Normalisation::Fixed { means: analysis.means, threshold: analysis.threshold };
+        let mut front = StreamingFrontEnd::new(rate, &config(causal), norm).expect("front end");
+        let frames = stream(&mut front, &samples, &blocks, true);
+        assert_equals_batch(&frames, &analysis);
+    }
+}
+
+#[test]
+fn worklet_quanta_and_single_samples_equal_batch() {
+    for &rate in &[22_050, 48_000] {
+        let (samples, analysis) = batch(rate, false);
+        let norm = Normalisation::Fixed {
+            means: analysis.means,
+            threshold: analysis.threshold,
+        };
+        let mut front = StreamingFrontEnd::new(rate, &config(false), norm).expect("front end");
+        for blocks in [[128usize].as_slice(), &[1], &[4096]] {
+            let frames = stream(&mut front, &samples, blocks, true);
+            assert_equals_batch(&frames, &analysis);
+        }
+    }
+}
+
+#[test]
+fn frames_arrive_with_the_stated_lookahead() {
+    let rate = 16_000;
+    let (samples, _) = batch(rate, false);
+    for causal in [false, true] {
+        let norm = Normalisation::Fixed {
+            means: [0.0; 13],
+            threshold: 0.0,
+        };
+        let mut front = StreamingFrontEnd::new(rate, &config(causal), norm).expect("front end");
+        let lookahead = front.lookahead_frames() as u64;
+        assert_eq!(lookahead, if causal { 0 } else { 2 });
+        let expected_latency = if causal { 7.5 } else { 27.5 };
+        assert_eq!(front.latency_ms(), expected_latency);
+        // Push 1 s: frame k's window ends at (10k + 17.5) ms, so frames up to 98 are complete,
+        // and the last one emitted is 98 minus the lookahead.
+        let frames = stream(&mut front, &samples[..16_000], &[128], false);
+        assert_eq!(frames.last().map(|f| f.index), Some(98 - lookahead));
+    }
+}
+
+#[test]
+fn calibration_uses_the_first_seconds_exactly_like_batch() {
+    let rate = 22_050;
+    let cfg = config(false);
+    let samples = speech_like(rate, 4.0, 11);
+    let seconds = 2.0;
+    let calibration_frames = 200;
+
+    let mut front =
+        StreamingFrontEnd::new(rate, &cfg, Normalisation::Calibrate { seconds }).expect("front end");
+    assert_eq!(front.calibration_progress(), 0.0);
+    let mut frames = Vec::new();
+    let mut progress = Vec::new();
+    for block in samples.chunks(128) {
+        front.push(block, &mut |f: &StreamFrame| frames.push(*f));
+        progress.push(front.calibration_progress());
+    }
+    assert!(progress.windows(2).all(|p| p[0] <= p[1]), "progress is monotone");
+    assert_eq!(front.calibration_progress(), 1.0);
+
+    let raw = raw_frames(&samples, rate, &cfg).expect("batch");
+    let calibration = &raw[..calibration_frames];
+    let energies: Vec<f32> = calibration.iter().map(|f| f[0]).collect();
+    let threshold = silence_threshold(&energies, &cfg);
+    let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
+    let means = compute_means(calibration, &voiced, cfg.mean_scope);
+    assert_eq!(front.threshold(), threshold);
+    assert_eq!(front.means(), means);
+
+    let normalised: Vec<_> = raw.iter().map(|f| subtract(f, &means)).collect();
+    let expected = expand(&normalised, &cfg);
+    for f in &frames {
+        let k = f.index as usize;
+        assert_eq!(f.calibrating, k < calibration_frames, "frame {k}");
+        if k >= calibration_frames {
+            assert_eq!(f.features, expected[k], "frame {k} after calibration");
+            assert_eq!(f.voiced, raw[k][0] >= threshold);
+        }
+    }
+}
+
+#[test]
+fn adaptive_mode_follows_a_change_of_level() {
+    let rate = 16_000;
+    let cfg = config(false);
+    // 8 s of speech, then the same speech 12 dB louder (a gain change at the microphone).
+    let quiet = speech_like(rate, 8.0, 3);
+    let loud: Vec<f32> = quiet.iter().map(|x| x * 4.0).collect();
+    let input: Vec<f32> = quiet.iter().chain(&loud).copied().collect();
+
+    let norm = Normalisation::Adaptive {
+        time_constant_s: 2.0,
+    };
+    let mut front = StreamingFrontEnd::new(rate, &cfg, norm).expect("front end");
+    let mut frames = Vec::new();
+    for block in input.chunks(128) {
+        front.push(block, &mut |f: &StreamFrame| frames.push(*f));
+    }
+
+    let batch = analyse(&quiet, rate, &cfg).expect("batch");
+    let mean_voiced_energy = |from: usize, to: usize| {
+        let voiced: Vec<f32> = frames[from..to]
+            .iter()
+            .filter(|f| f.voiced)
+            .map(|f| f.features[0])
+            .collect();
+        voiced.iter().sum::<f32>() / voiced.len().max(1) as f32
+    };
+    // Warmed up on the quiet part: voiced mask agrees with the batch analysis of it, and the
+    // normalised energy of voiced frames is near zero, as in batch.
+    let agree = (400..800)
+        .filter(|&k| frames[k].voiced == batch.voiced[k])
+        .count();
+    assert!(agree >= 380, "voiced mask agrees on {agree} of 400 frames");
+    let settled_quiet = mean_voiced_energy(400, 800);
+    // Six time constants after the step the running means have caught up with +12 dB
+    // (ln 16 = 2.77 in log-energy units).
+    let settled_loud = mean_voiced_energy(1200, 1590);
+    assert!(settled_quiet.abs() < 0.5, "quiet part: mean E {settled_quiet}");
+    assert!(settled_loud.abs() < 0.5, "loud part: mean E {settled_loud}");
+    let threshold_quiet = batch.threshold;
+    let rise = front.threshold() - threshold_quiet;
+    assert!((rise - 16f32.ln()).abs() < 0.5, "threshold rose by {rise}");
+    assert!(frames.iter().all(|f| f.features.iter().all(|x| x.is_finite())));
+    assert!(frames[..200].iter().all(|f| f.calibrating));
+    assert!(frames[200..].iter().all(|f| !f.calibrating));
+}
+
+#[test]
+fn non_finite_samples_are_zeroed_and_counted() {
+    let rate = 16_000;
+    let cfg = config(false);
+    let mut samples = speech_like(rate, 1.0, 5);
+    for i in [100, 2_000, 2_001, 9_999] {
+        samples[i] = f32::NAN;
+    }
+    samples[5_000] = f32::INFINITY;
+    samples[5_001] = f32::NEG_INFINITY;
+    let norm = Normalisation::Calibrate { seconds: 0.5 };
+    let mut front = StreamingFrontEnd::new(rate, &cfg, norm).expect("front end");
+    let frames = stream(&mut front, &samples, &[128], true);
+    assert_eq!(front.non_finite_samples(), 6);
+    assert_eq!(frames.len(), 100);
+    assert!(frames.iter().all(|f| f.features.iter().all(|x| x.is_finite())));
+
+    // Batch refuses the same input and says where.
+    match analyse(&samples, rate, &cfg) {
+        Err(lipsync_hmm::features::FeatureError::NonFiniteSample { index, .. }) => {
+            assert_eq!(index, 100)
+        }
+        other => panic!("expected NonFiniteSample, got {other:?}"),
+    }
+    front.reset();
+    assert_eq!(front.non_finite_samples(), 0);
+    assert_eq!(front.calibration_progress(), 0.0);
+}
+
+#[test]
+fn extreme_and_degenerate_input_never_breaks_streaming() {
+    let cfg = config(false);
+    let norm = Normalisation::Adaptive {
+        time_constant_s: 1.0,
+    };
+    let mut front = StreamingFrontEnd::new(48_000, &cfg, norm).expect("front end");
+    let mut count = 0;
+    let mut finite = true;
+    let mut sink = |f: &StreamFrame| {
+        count += 1;
+        finite &= f.features.iter().all(|x| x.is_finite());
+    };
+    front.push(&[], &mut sink);
+    front.push(&vec![0.0; 48_000], &mut sink);
+    front.push(&vec![f32::MAX; 4_800], &mut sink);
+    front.push(&vec![-1e30; 4_800], &mut sink);
+    front.finish(&mut sink);
+    assert_eq!(count, 120);
+    assert!(finite);
+}
+
+#[test]
+fn finish_keeps_what_was_learnt_and_reset_forgets_it() {
+    let rate = 16_000;
+    let cfg = config(false);
+    let samples = speech_like(rate, 2.0, 9);
+    let norm = Normalisation::Calibrate { seconds: 1.0 };
+    let mut front = StreamingFrontEnd::new(rate, &cfg, norm).expect("front end");
+    let first = stream(&mut front, &samples, &[512], true);
+    let means = front.means();
+    // A second stream starts at frame 0 and uses the calibration of the first.
+    let second = stream(&mut front, &samples, &[512], true);
+    assert_eq!(second.len(), first.len());
+    assert_eq!(second[0].index, 0);
+    assert!(second.iter().all(|f| !f.calibrating || f.index < 100));
+    assert_eq!(front.means(), means);
+    assert_eq!(second[150].features, first[150].features);
+    front.reset();
+    assert_eq!(front.calibration_progress(), 0.0);
+}
+
+#[test]
+fn rejects_bad_rates_and_configs() {
+    let cfg = FrontEndConfig::default();
+    let norm = || Normalisation::Adaptive {
+        time_constant_s: 3.0,
+    };
+    assert!(StreamingFrontEnd::new(7_999, &cfg, norm()).is_err());
+    assert!(StreamingFrontEnd::new(192_001, &cfg, norm()).is_err());
+    assert!(StreamingFrontEnd::new(8_000, &cfg, norm()).is_ok());
+    assert!(StreamingFrontEnd::new(192_000, &cfg, norm()).is_ok());
+    let bad = Normalisation::Calibrate { seconds: 0.0 };
+    assert!(StreamingFrontEnd::new(16_000, &cfg, bad).is_err());
+    let bad_cfg = FrontEndConfig {
+        mel_bands: 5,
+        ..FrontEndConfig::default()
+    };
+    let err = StreamingFrontEnd::new(16_000, &bad_cfg, norm()).err();
+    assert!(err.is_some_and(|e| e.to_string().contains("mel_bands")));
+}
