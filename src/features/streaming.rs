@@ -13,7 +13,7 @@ use super::error::FeatureError;
 use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
 use super::silence::EnergyHistogram;
 use super::timing::FrameTiming;
-use super::{FeatureFrame, RawFrame};
+use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
 /// One output frame of the streaming front end.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,19 +31,24 @@ pub struct StreamFrame {
     pub calibrating: bool,
 }
 
+#[derive(Clone, Copy)]
 enum Mode {
     Fixed,
-    Calibrate { frames: usize, store: Vec<RawFrame> },
+    Calibrate { frames: usize },
     Calibrated,
     Adaptive { decay: f32 },
 }
 
+/// Means and threshold, and how they are learnt. Buffers are allocated once in `new`;
+/// `restart` reuses them.
 struct NormState {
+    initial: Normalisation,
     mode: Mode,
     scope: MeanScope,
     means: RawFrame,
     threshold: f32,
     histogram: EnergyHistogram,
+    calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
     frames_seen: u64,
@@ -55,61 +60,84 @@ impl NormState {
         let to_frames = |seconds: f32| {
             (libm::floor(f64::from(seconds) * frames_per_second + 0.5) as u64).max(1)
         };
-        let mut histogram = EnergyHistogram::new(cfg);
-        let initial_threshold = histogram.threshold();
-        let (mode, means, threshold, warmup_frames, running) = match *norm {
-            Normalisation::Fixed { means, threshold } => {
-                (Mode::Fixed, means, threshold, 0, RunningMeans::new(1))
-            }
+        let (mode, warmup_frames) = match *norm {
+            Normalisation::Fixed { .. } => (Mode::Fixed, 0),
             Normalisation::Calibrate { seconds } => {
                 let frames = to_frames(seconds);
                 (
                     Mode::Calibrate {
                         frames: frames as usize,
-                        store: Vec::with_capacity(frames as usize),
                     },
-                    [0.0; 13],
-                    initial_threshold,
                     frames,
-                    RunningMeans::new(u64::MAX),
                 )
             }
             Normalisation::Adaptive { time_constant_s } => {
                 let horizon = to_frames(time_constant_s);
-                (
-                    Mode::Adaptive {
-                        decay: libm::expf(-1.0 / horizon as f32),
-                    },
-                    [0.0; 13],
-                    initial_threshold,
-                    horizon,
-                    RunningMeans::new(horizon),
-                )
+                let decay = libm::expf(-1.0 / horizon as f32);
+                (Mode::Adaptive { decay }, horizon)
             }
         };
-        Self {
+        let calibration_capacity = match mode {
+            Mode::Calibrate { frames } => frames,
+            _ => 0,
+        };
+        let mut state = Self {
+            initial: norm.clone(),
             mode,
             scope: cfg.mean_scope,
-            means,
-            threshold,
-            histogram,
-            running,
+            means: [0.0; RAW_DIMS],
+            threshold: 0.0,
+            histogram: EnergyHistogram::new(cfg),
+            calibration: Vec::with_capacity(calibration_capacity),
+            running: RunningMeans::new(1),
             warmup_frames,
             frames_seen: 0,
+        };
+        state.restart();
+        state
+    }
+
+    /// Forgets everything learnt; allocates nothing.
+    fn restart(&mut self) {
+        self.histogram.clear();
+        self.calibration.clear();
+        self.frames_seen = 0;
+        match self.initial {
+            Normalisation::Fixed { means, threshold } => {
+                self.means = means;
+                self.threshold = threshold;
+            }
+            Normalisation::Calibrate { .. } | Normalisation::Adaptive { .. } => {
+                self.mode = match self.mode {
+                    Mode::Calibrated => Mode::Calibrate {
+                        frames: self.warmup_frames as usize,
+                    },
+                    other => other,
+                };
+                self.means = [0.0; RAW_DIMS];
+                self.threshold = self.histogram.threshold();
+                // Calibration averages plainly; adaptive switches to an exponential average
+                // after its time constant.
+                let horizon = match self.mode {
+                    Mode::Adaptive { .. } => self.warmup_frames,
+                    _ => u64::MAX,
+                };
+                self.running = RunningMeans::new(horizon);
+            }
         }
     }
 
     /// Takes a new raw frame into account before frames are emitted.
     fn observe(&mut self, raw: &RawFrame) {
         self.frames_seen += 1;
-        let calibration_done = match &mut self.mode {
+        let calibration_done = match self.mode {
             Mode::Fixed | Mode::Calibrated => return,
-            Mode::Calibrate { frames, store } => {
-                store.push(*raw);
-                store.len() >= *frames
+            Mode::Calibrate { frames } => {
+                self.calibration.push(*raw);
+                self.calibration.len() >= frames
             }
             Mode::Adaptive { decay } => {
-                self.histogram.decay(*decay);
+                self.histogram.decay(decay);
                 false
             }
         };
@@ -131,12 +159,10 @@ impl NormState {
 
     /// Ends the calibration with the frames seen so far (all of them when it ran its course).
     fn finish_calibration(&mut self) {
-        if let Mode::Calibrate { store, .. } = &self.mode {
-            if store.is_empty() {
-                return;
-            }
+        if matches!(self.mode, Mode::Calibrate { .. }) && !self.calibration.is_empty() {
             self.threshold = self.histogram.threshold();
-            self.means = compute_means_with_threshold(store, self.threshold, self.scope);
+            self.means =
+                compute_means_with_threshold(&self.calibration, self.threshold, self.scope);
             self.mode = Mode::Calibrated;
         }
     }
@@ -159,7 +185,6 @@ impl NormState {
 pub struct StreamingFrontEnd {
     cfg: FrontEndConfig,
     sample_rate: u32,
-    initial: Normalisation,
     timing: FrameTiming,
     analyser: FrameAnalyser,
     kernel: DeltaKernel,
@@ -192,7 +217,6 @@ impl StreamingFrontEnd {
             frames: vec![[0.0; 13]; kernel.len()],
             delta_window: vec![[0.0; 13]; kernel.len()],
             norm: NormState::new(&norm, cfg),
-            initial: norm,
             kernel,
             timing,
             cfg: cfg.clone(),
@@ -250,7 +274,7 @@ impl StreamingFrontEnd {
     /// Back to the state right after [`new`](Self::new): signal, normalisation and counters.
     pub fn reset(&mut self) {
         self.restart_signal();
-        self.norm = NormState::new(&self.initial, &self.cfg);
+        self.norm.restart();
         self.non_finite = 0;
     }
 
