@@ -122,7 +122,10 @@ fn check_range(field: &'static str, value: f32, lo: f32, hi: f32) -> Result<(), 
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(invalid(field, format!("is {value}, must lie in {lo}..={hi}")))
+        Err(invalid(
+            field,
+            format!("is {value}, must lie in {lo}..={hi}"),
+        ))
     }
 }
 

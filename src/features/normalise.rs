@@ -57,7 +57,10 @@ impl Normalisation {
             Normalisation::Adaptive { time_constant_s }
                 if !(0.1..=600.0).contains(&time_constant_s) =>
             {
-                Err(bad("Normalisation::Adaptive::time_constant_s", time_constant_s))
+                Err(bad(
+                    "Normalisation::Adaptive::time_constant_s",
+                    time_constant_s,
+                ))
             }
             _ => Ok(()),
         }

@@ -112,16 +112,14 @@ impl EnergyHistogram {
         self.smooth();
         let s = &self.settings;
         let h = &self.smoothed;
-        let Some((primary, primary_height)) = h
-            .iter()
-            .copied()
-            .enumerate()
-            .fold(None, |best: Option<(usize, f32)>, (i, v)| match best {
+        let Some((primary, primary_height)) = h.iter().copied().enumerate().fold(
+            None,
+            |best: Option<(usize, f32)>, (i, v)| match best {
                 Some((_, b)) if b >= v => best,
                 _ if v > 0.0 => Some((i, v)),
                 _ => best,
-            })
-        else {
+            },
+        ) else {
             return s.lone_mode_speech_db;
         };
 
@@ -136,7 +134,11 @@ impl EnergyHistogram {
             if i == primary || ((i as f32) - (primary as f32)).abs() < min_gap_bins {
                 continue;
             }
-            let (lo, hi) = if i < primary { (i, primary) } else { (primary, i) };
+            let (lo, hi) = if i < primary {
+                (i, primary)
+            } else {
+                (primary, i)
+            };
             let valley = h[lo..=hi].iter().copied().fold(f32::INFINITY, f32::min);
             if valley > s.max_valley_ratio * v {
                 continue;
