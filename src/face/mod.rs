@@ -30,7 +30,9 @@ pub struct FaceShape {
 
 impl Default for FaceShape {
     fn default() -> Self {
-        Self { xy: [0.0; SHAPE_DIMS] }
+        Self {
+            xy: [0.0; SHAPE_DIMS],
+        }
     }
 }
 
@@ -118,7 +120,9 @@ mod serde_big_array {
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
                 let mut out = [0.0f32; SHAPE_DIMS];
                 for (i, o) in out.iter_mut().enumerate() {
-                    *o = seq.next_element()?.ok_or_else(|| A::Error::invalid_length(i, &self))?;
+                    *o = seq
+                        .next_element()?
+                        .ok_or_else(|| A::Error::invalid_length(i, &self))?;
                 }
                 Ok(out)
             }
