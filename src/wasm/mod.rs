@@ -1,1 +1,145 @@
-//! wasm
+//! WebAssembly adapter: thin wasm-bindgen wrappers over the core modules for the web app.
+//!
+//! The AudioWorklet calls into these types for every 128-sample render quantum, so their hot
+//! methods allocate nothing: each wrapper owns its input buffer, JavaScript writes samples into a
+//! `Float32Array` view of wasm memory at [`LevelMeter::input_ptr`], then calls
+//! [`LevelMeter::process`] with the number of samples written. Because nothing grows after
+//! construction, wasm memory never grows and the JavaScript views stay valid.
+//!
+//! The module compiles natively too (wasm-bindgen generates inert stubs there), so native lints
+//! and tests cover it; only the JavaScript error values need a real wasm host.
+
+use wasm_bindgen::prelude::*;
+
+use crate::audio::level::RmsMeter;
+
+/// Samples the input buffer of a [`LevelMeter`] holds: 32 render quanta, far more than one call
+/// ever needs, so callers may batch blocks if they like.
+pub const LEVEL_INPUT_CAPACITY: usize = 4096;
+
+/// Streaming 10 ms RMS meter for the AudioWorklet (see [`RmsMeter`]).
+#[wasm_bindgen]
+pub struct LevelMeter {
+    meter: RmsMeter,
+    input: Vec<f32>,
+    levels: Vec<f32>,
+}
+
+#[wasm_bindgen]
+impl LevelMeter {
+    /// A meter for input at `sample_rate` Hz; fails for rates below 100 Hz.
+    #[wasm_bindgen(constructor)]
+    pub fn new(sample_rate: u32) -> Result<LevelMeter, JsError> {
+        let meter = RmsMeter::new(sample_rate).map_err(|e| JsError::new(&e.to_string()))?;
+        Ok(Self::from_meter(meter))
+    }
+
+    /// Address (byte offset in wasm memory) of the input buffer of
+    /// [`input_capacity`](Self::input_capacity) `f32` samples.
+    pub fn input_ptr(&mut self) -> *mut f32 {
+        self.input.as_mut_ptr()
+    }
+
+    /// Number of samples the input buffer holds.
+    pub fn input_capacity(&self) -> usize {
+        self.input.len()
+    }
+
+    /// Consumes the first `len` samples of the input buffer; returns how many new 10 ms levels
+    /// they completed (read them with [`level`](Self::level)).
+    pub fn process(&mut self, len: usize) -> Result<usize, JsError> {
+        self.process_block(len).map_err(|capacity| {
+            JsError::new(&format!(
+                "LevelMeter.process: {len} samples exceed the input buffer of {capacity}"
+            ))
+        })
+    }
+
+    /// The `i`-th level completed by the last [`process`](Self::process) call, as linear RMS
+    /// (full scale = 1); `undefined` when `i` is out of range.
+    pub fn level(&self, i: usize) -> Option<f32> {
+        self.levels.get(i).copied()
+    }
+
+    /// Number of levels completed by the last [`process`](Self::process) call.
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Address of the levels completed by the last call, for reading them in bulk.
+    pub fn levels_ptr(&self) -> *const f32 {
+        self.levels.as_ptr()
+    }
+
+    /// Total 10 ms frames completed since the start (or the last [`reset`](Self::reset)).
+    pub fn frames_emitted(&self) -> f64 {
+        self.meter.frames_emitted() as f64
+    }
+
+    /// Sample rate in Hz.
+    pub fn sample_rate(&self) -> u32 {
+        self.meter.sample_rate()
+    }
+
+    /// Forgets the stream: the next sample starts frame 0.
+    pub fn reset(&mut self) {
+        self.meter.reset();
+        self.levels.clear();
+    }
+}
+
+impl LevelMeter {
+    fn from_meter(meter: RmsMeter) -> Self {
+        let levels = Vec::with_capacity(meter.max_frames_per_block(LEVEL_INPUT_CAPACITY));
+        Self {
+            meter,
+            input: vec![0.0; LEVEL_INPUT_CAPACITY],
+            levels,
+        }
+    }
+
+    /// The allocation-free core of [`process`](Self::process); `Err` carries the capacity.
+    fn process_block(&mut self, len: usize) -> Result<usize, usize> {
+        let Some(block) = self.input.get(..len) else {
+            return Err(self.input.len());
+        };
+        self.levels.clear();
+        let levels = &mut self.levels;
+        // `levels` was sized for the largest block, so these pushes never reallocate.
+        self.meter.push(block, |rms| levels.push(rms));
+        Ok(self.levels.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quanta_written_to_the_input_buffer_yield_levels() {
+        let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
+        let capacity_before = meter.levels.capacity();
+        let mut total = 0;
+        for _ in 0..375 {
+            meter.input[..128].fill(0.5);
+            total += meter.process_block(128).unwrap();
+            for i in 0..meter.level_count() {
+                assert!((meter.level(i).unwrap() - 0.5).abs() < 1e-6);
+            }
+        }
+        // 375 quanta of 128 samples are exactly one second: 100 frames.
+        assert_eq!(total, 100);
+        assert_eq!(meter.frames_emitted(), 100.0);
+        assert_eq!(meter.levels.capacity(), capacity_before);
+    }
+
+    #[test]
+    fn oversized_block_is_refused() {
+        let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
+        assert_eq!(
+            meter.process_block(LEVEL_INPUT_CAPACITY + 1),
+            Err(LEVEL_INPUT_CAPACITY)
+        );
+        assert_eq!(meter.level(0), None);
+    }
+}
