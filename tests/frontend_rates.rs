@@ -68,11 +68,31 @@ struct Tolerance {
 }
 
 fn assert_within(rate: u32, s: &Stats, t: &Tolerance) {
-    assert!(s.energy_max <= t.energy_max, "{rate} Hz: log energy differs by {}", s.energy_max);
-    assert!(s.cepstra_max <= t.cepstra_max, "{rate} Hz: cepstra max diff {}", s.cepstra_max);
-    assert!(s.cepstra_p99 <= t.cepstra_p99, "{rate} Hz: cepstra p99 diff {}", s.cepstra_p99);
-    assert!(s.cepstra_rms <= t.cepstra_rms, "{rate} Hz: cepstra rms diff {}", s.cepstra_rms);
-    assert!(s.features_rms <= t.features_rms, "{rate} Hz: 27-D rms diff {}", s.features_rms);
+    assert!(
+        s.energy_max <= t.energy_max,
+        "{rate} Hz: log energy differs by {}",
+        s.energy_max
+    );
+    assert!(
+        s.cepstra_max <= t.cepstra_max,
+        "{rate} Hz: cepstra max diff {}",
+        s.cepstra_max
+    );
+    assert!(
+        s.cepstra_p99 <= t.cepstra_p99,
+        "{rate} Hz: cepstra p99 diff {}",
+        s.cepstra_p99
+    );
+    assert!(
+        s.cepstra_rms <= t.cepstra_rms,
+        "{rate} Hz: cepstra rms diff {}",
+        s.cepstra_rms
+    );
+    assert!(
+        s.features_rms <= t.features_rms,
+        "{rate} Hz: 27-D rms diff {}",
+        s.features_rms
+    );
 }
 
 const SYNTHETIC_TOLERANCE: Tolerance = Tolerance {
@@ -123,7 +143,11 @@ fn narrowband_8k_keeps_energy_and_silence_but_not_cepstra() {
     assert!(agreement >= 0.95, "voiced mask agreement {agreement}");
     assert!(median <= 0.1, "median energy difference {median}");
     // The cepstra describe 0-4 kHz instead of 0-8 kHz: they are a different feature space.
-    assert!(s.cepstra_rms > 5.0, "narrowband cepstra unexpectedly close: {}", s.cepstra_rms);
+    assert!(
+        s.cepstra_rms > 5.0,
+        "narrowband cepstra unexpectedly close: {}",
+        s.cepstra_rms
+    );
 }
 
 fn have(tool: &str) -> bool {

@@ -17,12 +17,19 @@
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::audio::SampleBuffer;
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::codecs::{DecoderOptions, CODEC_TYPE_FLAC, CODEC_TYPE_NULL};
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::errors::Error as SymphoniaError;
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::formats::FormatOptions;
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::io::MediaSourceStream;
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::meta::MetadataOptions;
+#[cfg(not(target_arch = "wasm32"))]
 use symphonia::core::probe::Hint;
 
 use super::Audio;
@@ -294,6 +301,19 @@ impl Mixer {
     }
 }
 
+/// In WebAssembly only WAV is decoded here: the browser's `decodeAudioData` handles the rest, and
+/// leaving symphonia out keeps the module small.
+#[cfg(target_arch = "wasm32")]
+fn decode_with_symphonia(
+    _bytes: &[u8],
+    _hint_extension: Option<&str>,
+) -> Result<Audio, AudioError> {
+    Err(AudioError::Unsupported(
+        "only WAV is decoded in WebAssembly; use the browser's decoder for other formats".into(),
+    ))
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 fn decode_with_symphonia(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio, AudioError> {
     let source = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
     let mut hint = Hint::new();
@@ -418,6 +438,7 @@ fn decode_with_symphonia(bytes: &[u8], hint_extension: Option<&str>) -> Result<A
     })
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn is_pcm(codec: symphonia::core::codecs::CodecType) -> bool {
     use symphonia::core::codecs::*;
     [

@@ -3,7 +3,6 @@
 //! [`Audio`] is a plain value type available on every target; only the file decoder
 //! ([`decode`]) is native, because the browser decodes audio itself.
 
-#[cfg(not(target_arch = "wasm32"))]
 pub mod decode;
 pub mod level;
 

@@ -40,7 +40,10 @@ fn keep_language(clips: Vec<Clip>, filter: &Option<String>) -> Vec<Clip> {
     match filter.as_deref() {
         None => clips,
         Some(f) => match f.strip_prefix('!') {
-            Some(not) => clips.into_iter().filter(|c| c.info.language != not).collect(),
+            Some(not) => clips
+                .into_iter()
+                .filter(|c| c.info.language != not)
+                .collect(),
             None => clips.into_iter().filter(|c| c.info.language == f).collect(),
         },
     }
@@ -53,7 +56,11 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let train = if args.no_baselines {
         Vec::new()
     } else {
-        let dirs = if args.train_corpus.is_empty() { &args.corpus } else { &args.train_corpus };
+        let dirs = if args.train_corpus.is_empty() {
+            &args.corpus
+        } else {
+            &args.train_corpus
+        };
         load_split(dirs, Split::Train)?.0
     };
     let settings = EvalSettings {
@@ -62,15 +69,23 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         ..EvalSettings::default()
     };
     let started = std::time::Instant::now();
-    let report = evaluate(&model, &train, &test, &settings).map_err(|e| CliError::Message(e.to_string()))?;
+    let report =
+        evaluate(&model, &train, &test, &settings).map_err(|e| CliError::Message(e.to_string()))?;
     if args.per_clip {
         for (mode, scores) in &report.clips {
             for s in scores {
-                println!("{mode:>16} {:>14} r_h {:+.3} r_w {:+.3} rmse {:.4}", s.clip, s.lip_height_r, s.lip_width_r, s.rmse);
+                println!(
+                    "{mode:>16} {:>14} r_h {:+.3} r_w {:+.3} rmse {:.4}",
+                    s.clip, s.lip_height_r, s.lip_width_r, s.rmse
+                );
             }
         }
     }
-    println!("{} test clips, {:.1} s", test.len(), started.elapsed().as_secs_f64());
+    println!(
+        "{} test clips, {:.1} s",
+        test.len(),
+        started.elapsed().as_secs_f64()
+    );
     println!("| mode | lip-height r | lip-width r | landmark RMSE | silence / sequence / state |");
     println!("|---|---|---|---|---|");
     for s in &report.summary {
@@ -80,7 +95,8 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         );
     }
     if let Some(p) = &args.out {
-        let json = serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;
+        let json =
+            serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;
         std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
     }
     Ok(())

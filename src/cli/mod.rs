@@ -59,24 +59,56 @@ pub(crate) fn read_model(path: &Path) -> Result<crate::model::Model, CliError> {
 fn inspect(path: &Path) -> Result<(), CliError> {
     let bytes = std::fs::read(path).map_err(|e| CliError::at(path, e))?;
     let model = crate::model::from_bytes(&bytes).map_err(|e| CliError::at(path, e))?;
-    println!("model        {} ({} bytes, format version {})", path.display(), bytes.len(), crate::model::FORMAT_VERSION);
+    println!(
+        "model        {} ({} bytes, format version {})",
+        path.display(),
+        bytes.len(),
+        crate::model::FORMAT_VERSION
+    );
     println!("corpus       {}", model.provenance.corpus);
-    println!("voiced faces {}   windows {}", model.provenance.voiced_frames, model.provenance.windows);
-    let sizes: Vec<String> = model.codebooks.iter().map(|c| c.len().to_string()).collect();
-    println!("codebooks    {} (groups E | c1-5 | c6-12 | dc1-6 | ddc1-6)", sizes.join(" / "));
+    println!(
+        "voiced faces {}   windows {}",
+        model.provenance.voiced_frames, model.provenance.windows
+    );
+    let sizes: Vec<String> = model
+        .codebooks
+        .iter()
+        .map(|c| c.len().to_string())
+        .collect();
+    println!(
+        "codebooks    {} (groups E | c1-5 | c6-12 | dc1-6 | ddc1-6)",
+        sizes.join(" / ")
+    );
     println!("face states  {}", model.states.len());
-    println!("sequences    {} x {} sub-sequences", model.sequences.len(), crate::model::SUBSEQUENCES);
+    println!(
+        "sequences    {} x {} sub-sequences",
+        model.sequences.len(),
+        crate::model::SUBSEQUENCES
+    );
     let units = model.units.groups.first().map_or(0, |g| g.units());
-    println!("HMMs         {} units x {} groups = {}", units, model.units.groups.len(), units * model.units.groups.len());
+    println!(
+        "HMMs         {} units x {} groups = {}",
+        units,
+        model.units.groups.len(),
+        units * model.units.groups.len()
+    );
     println!("end in last  {}", model.units.must_end_in_last);
-    println!("closed mouth lip height <= {:.4}", model.layout.closed_lip_height);
+    println!(
+        "closed mouth lip height <= {:.4}",
+        model.layout.closed_lip_height
+    );
     if let Some((x, y)) = model.layout.nose_tip {
         println!("nose tip     ({x:.3}, {y:.3})");
     }
     let heights: Vec<f32> = model.states.iter().map(|s| s.lip_height()).collect();
-    let (lo, hi) = heights.iter().fold((f32::MAX, f32::MIN), |(a, b), &h| (a.min(h), b.max(h)));
+    let (lo, hi) = heights
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &h| (a.min(h), b.max(h)));
     println!("state lip heights {lo:.3} .. {hi:.3}");
-    println!("front end    {}", serde_json::to_string(&model.frontend).unwrap_or_default());
+    println!(
+        "front end    {}",
+        serde_json::to_string(&model.frontend).unwrap_or_default()
+    );
     println!("training     {}", model.provenance.settings_json);
     Ok(())
 }
@@ -90,7 +122,11 @@ fn validate(dir: &Path) -> Result<(), CliError> {
         println!("{}: valid", dir.display());
         Ok(())
     } else {
-        Err(CliError::Message(format!("{}: {} problems", dir.display(), report.problems.len())))
+        Err(CliError::Message(format!(
+            "{}: {} problems",
+            dir.display(),
+            report.problems.len()
+        )))
     }
 }
 

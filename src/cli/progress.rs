@@ -12,14 +12,18 @@ pub struct Bars {
 
 impl Bars {
     pub fn new() -> Self {
-        Self { bar: Mutex::new(None) }
+        Self {
+            bar: Mutex::new(None),
+        }
     }
 }
 
 impl Progress for Bars {
     fn stage(&self, name: &str, total: u64) {
         let bar = ProgressBar::new(total);
-        if let Ok(style) = ProgressStyle::with_template("{msg:>20} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}") {
+        if let Ok(style) = ProgressStyle::with_template(
+            "{msg:>20} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+        ) {
             bar.set_style(style.progress_chars("=> "));
         }
         bar.set_message(name.to_string());

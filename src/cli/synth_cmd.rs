@@ -2,7 +2,7 @@
 
 use super::{read_model, CliError};
 use crate::audio::decode::decode_file;
-use crate::decoding::{synthesize, DecodeSettings, FaceFrame, RealtimeSynth, SearchKind};
+use crate::decoding::{run_realtime, synthesize, DecodeSettings, FaceFrame, SearchKind};
 use crate::features::Normalisation;
 use crate::output::{mouth_cues, to_csv, to_json, to_rhubarb_json, to_rhubarb_tsv, ShapeStats};
 use crate::smoothing::SmoothingSettings;
@@ -57,36 +57,55 @@ pub struct SynthArgs {
 pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliError> {
     let model = read_model(&args.model)?;
     let audio = decode_file(&args.input).map_err(|e| CliError::at(&args.input, e))?;
-    let smoothing = if args.no_smooth { SmoothingSettings::off() } else { SmoothingSettings::default() };
+    let smoothing = if args.no_smooth {
+        SmoothingSettings::off()
+    } else {
+        SmoothingSettings::default()
+    };
     if args.realtime {
         let norm = match args.calibrate {
             Some(seconds) => Normalisation::Calibrate { seconds },
             None => crate::decoding::realtime::adaptive(),
         };
-        let mut synth = RealtimeSynth::new(model, audio.sample_rate, norm, smoothing, 2)
-            .map_err(|e| CliError::at(&args.input, e))?;
-        let mut frames = Vec::new();
-        for block in audio.samples.chunks(128) {
-            synth.push(block, &mut |f: &FaceFrame| frames.push(*f));
-        }
-        synth.push(&vec![0.0; audio.sample_rate as usize / 10], &mut |f: &FaceFrame| frames.push(*f));
-        let faces = (audio.samples.len() as u64 * 25).div_ceil(audio.sample_rate as u64);
-        frames.truncate(faces as usize);
-        Ok(frames)
+        run_realtime(
+            &model,
+            &audio.samples,
+            audio.sample_rate,
+            norm,
+            smoothing,
+            2,
+        )
+        .map_err(|e| CliError::at(&args.input, e))
     } else {
         let decode = DecodeSettings {
-            search: if args.search == Search::Paper { SearchKind::Paper } else { SearchKind::Exact },
+            search: if args.search == Search::Paper {
+                SearchKind::Paper
+            } else {
+                SearchKind::Exact
+            },
             ..DecodeSettings::default()
         };
-        let track = synthesize(&model, &audio.samples, audio.sample_rate, &decode, &smoothing)
-            .map_err(|e| CliError::at(&args.input, e))?;
+        let track = synthesize(
+            &model,
+            &audio.samples,
+            audio.sample_rate,
+            &decode,
+            &smoothing,
+        )
+        .map_err(|e| CliError::at(&args.input, e))?;
         Ok(track.frames)
     }
 }
 
 pub fn run(args: SynthArgs) -> Result<(), CliError> {
     let format = args.format.unwrap_or_else(|| {
-        match args.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match args
+            .out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("json") => Format::Json,
             Some("tsv") => Format::RhubarbTsv,
             _ => Format::Csv,
@@ -107,7 +126,15 @@ pub fn run(args: SynthArgs) -> Result<(), CliError> {
         }
     };
     std::fs::write(&args.out, text).map_err(|e| CliError::at(&args.out, e))?;
-    let voiced = frames.iter().filter(|f| f.source.kind() != "silence").count();
-    println!("wrote {} frames ({} voiced) to {}", frames.len(), voiced, args.out.display());
+    let voiced = frames
+        .iter()
+        .filter(|f| f.source.kind() != "silence")
+        .count();
+    println!(
+        "wrote {} frames ({} voiced) to {}",
+        frames.len(),
+        voiced,
+        args.out.display()
+    );
     Ok(())
 }

@@ -62,11 +62,15 @@ pub(crate) fn load_split(dirs: &[PathBuf], split: Split) -> Result<(Vec<Clip>, S
         let corpus = open_corpus(dir).map_err(|e| CliError::at(dir, e))?;
         let total = corpus.clips_in(split).count() as u64;
         let bar = ProgressBar::new(total).with_message(format!("loading {}", dir.display()));
-        let loaded = load_all(&corpus, Some(split), |_, _| bar.inc(1)).map_err(|e| CliError::at(dir, e))?;
+        let loaded =
+            load_all(&corpus, Some(split), |_, _| bar.inc(1)).map_err(|e| CliError::at(dir, e))?;
         bar.finish_and_clear();
         eprintln!("{}: {} {split} clips", dir.display(), loaded.len());
         clips.extend(loaded);
-        names.push(dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned()));
+        names.push(dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ));
     }
     Ok((clips, names.join("+")))
 }
@@ -110,9 +114,10 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let settings = settings_from(&args)?;
     let (clips, name) = load_split(&args.corpus, Split::Train)?;
-    let (model, summary) =
-        train(&clips, &name, &settings, &Bars::new()).map_err(|e| CliError::Message(format!("training failed: {e}")))?;
-    let bytes = crate::model::to_bytes(&model, !args.exact_tables).map_err(|e| CliError::Message(e.to_string()))?;
+    let (model, summary) = train(&clips, &name, &settings, &Bars::new())
+        .map_err(|e| CliError::Message(format!("training failed: {e}")))?;
+    let bytes = crate::model::to_bytes(&model, !args.exact_tables)
+        .map_err(|e| CliError::Message(e.to_string()))?;
     write_file(&args.out, &bytes)?;
     eprintln!(
         "trained on {} clips: {} face frames, {} voiced, {} windows; {} sequences (training windows mean {:.0}, min {}); \
@@ -134,7 +139,8 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     );
     println!("wrote {} ({} bytes)", args.out.display(), bytes.len());
     if let Some(p) = &args.summary {
-        let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Message(e.to_string()))?;
+        let json =
+            serde_json::to_string_pretty(&summary).map_err(|e| CliError::Message(e.to_string()))?;
         write_file(p, json.as_bytes())?;
     }
     Ok(())

@@ -82,7 +82,7 @@ pub fn load_all(
     let selected: Vec<&ClipInfo> = corpus
         .clips
         .iter()
-        .filter(|c| split.map_or(true, |s| c.split == s))
+        .filter(|c| split.is_none_or(|s| c.split == s))
         .collect();
     let total = selected.len();
     let done = AtomicUsize::new(0);

@@ -147,6 +147,7 @@ pub struct Problem {
 }
 
 impl Problem {
+    #[cfg(not(target_arch = "wasm32"))]
     pub(crate) fn new(file: impl Into<PathBuf>, line: Option<u64>, message: String) -> Self {
         Self {
             file: file.into(),

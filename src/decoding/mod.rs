@@ -13,9 +13,9 @@ pub mod search;
 use crate::face::FaceShape;
 use serde::{Deserialize, Serialize};
 
-pub use offline::{synthesize, SynthError, Track};
+pub use offline::{synthesize, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
-pub use realtime::{RealtimeDecoder, RealtimeSynth};
+pub use realtime::{run_realtime, RealtimeDecoder, RealtimeSynth};
 
 /// Which model produced a face frame (the symbols of the paper's Figure 3B).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -64,6 +64,7 @@ pub fn decode_symbols(
     settings: &DecodeSettings,
     symbols: &[[u8; 5]],
     voiced_faces: &[bool],
+    progress: &mut dyn FnMut(f32),
 ) -> Vec<FaceFrame> {
     let faces = voiced_faces.len().min(symbols.len() / FRAMES_PER_FACE);
     let mut frames: Vec<FaceFrame> = (0..faces)
@@ -93,7 +94,10 @@ pub fn decode_symbols(
                         let pos = end as usize - line.len + k;
                         (
                             model.sequences[seq as usize][pos],
-                            Source::Sequence { sequence: seq, position: pos as u8 },
+                            Source::Sequence {
+                                sequence: seq,
+                                position: pos as u8,
+                            },
                         )
                     }
                     Prev::State(n) => (model.states[n as usize], Source::State { state: n }),
@@ -105,6 +109,7 @@ pub fn decode_symbols(
                 f.log_prob = per_frame;
             }
         }
+        progress(j as f32 / faces.max(1) as f32);
     }
     frames
 }
@@ -117,21 +122,45 @@ pub fn synthesize(
     decode: &DecodeSettings,
     smoothing: &SmoothingSettings,
 ) -> Result<Track, SynthError> {
+    synthesize_with_progress(model, samples, sample_rate, decode, smoothing, &mut |_| {})
+}
+
+/// [`synthesize`], calling `progress` with the fraction of frames decoded after each segment.
+pub fn synthesize_with_progress(
+    model: &Model,
+    samples: &[f32],
+    sample_rate: u32,
+    decode: &DecodeSettings,
+    smoothing: &SmoothingSettings,
+    progress: &mut dyn FnMut(f32),
+) -> Result<Track, SynthError> {
     let analysis = features::analyse(samples, sample_rate, &model.frontend)?;
     if analysis.features.is_empty() {
-        return Err(SynthError::TooShort { samples: samples.len(), sample_rate });
+        return Err(SynthError::TooShort {
+            samples: samples.len(),
+            sample_rate,
+        });
     }
     let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
     let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
     let last = symbols[symbols.len() - 1];
     symbols.resize(faces * FRAMES_PER_FACE, last);
     let voiced_faces = face_voicing(&analysis.voiced, faces, decode.voiced_min);
-    let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces);
+    let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces, progress);
     let unsmoothed: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
     let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
-    let smoothed = smooth_offline(&unsmoothed, &sources, smoothing, model.layout.closed_lip_height);
+    let smoothed = smooth_offline(
+        &unsmoothed,
+        &sources,
+        smoothing,
+        model.layout.closed_lip_height,
+    );
     for (f, s) in frames.iter_mut().zip(smoothed) {
         f.shape = s;
     }
-    Ok(Track { frames, unsmoothed, threshold: analysis.threshold })
+    Ok(Track {
+        frames,
+        unsmoothed,
+        threshold: analysis.threshold,
+    })
 }

@@ -50,7 +50,12 @@ pub struct WindowBest {
 }
 
 /// Scores the window-only alternatives (steps 1 and 3) of a line of `len` frames.
-pub fn window_best(model: &Model, settings: &DecodeSettings, obs: &[[u8; 5]], len: usize) -> WindowBest {
+pub fn window_best(
+    model: &Model,
+    settings: &DecodeSettings,
+    obs: &[[u8; 5]],
+    len: usize,
+) -> WindowBest {
     debug_assert_eq!(obs.len(), FRAMES_PER_FACE * len);
     let mut state = (0u16, f32::NEG_INFINITY);
     if len == 1 || settings.state_lines == StateLines::Held {
@@ -72,15 +77,26 @@ pub fn window_best(model: &Model, settings: &DecodeSettings, obs: &[[u8; 5]], le
 }
 
 /// The decision of ProcessPath for one line, given the window's best alternatives.
-pub fn decide(model: &Model, prev: Prev, obs: &[[u8; 5]], len: usize, best: &WindowBest) -> LineChoice {
+pub fn decide(
+    model: &Model,
+    prev: Prev,
+    obs: &[[u8; 5]],
+    len: usize,
+    best: &WindowBest,
+) -> LineChoice {
     let (state_n, state_p) = best.state;
     if let Prev::Sequence { seq, end } = prev {
         let end = end as usize;
         if end + len <= SEQUENCE_LEN {
-            let p = model.units.score(model.sequence_unit(seq as usize, end, len), obs);
+            let p = model
+                .units
+                .score(model.sequence_unit(seq as usize, end, len), obs);
             if p >= state_p {
                 return LineChoice {
-                    next: Prev::Sequence { seq, end: (end + len) as u8 },
+                    next: Prev::Sequence {
+                        seq,
+                        end: (end + len) as u8,
+                    },
                     score: p,
                 };
             }
@@ -89,7 +105,10 @@ pub fn decide(model: &Model, prev: Prev, obs: &[[u8; 5]], len: usize, best: &Win
     let (seq, seq_p) = best.start;
     if seq_p >= state_p {
         return LineChoice {
-            next: Prev::Sequence { seq, end: len as u8 },
+            next: Prev::Sequence {
+                seq,
+                end: len as u8,
+            },
             score: seq_p,
         };
     }

@@ -12,7 +12,9 @@ pub const ADAPTIVE_SECONDS: f32 = 3.0;
 
 /// The adaptive normalisation (running means, no calibration) with [`ADAPTIVE_SECONDS`].
 pub fn adaptive() -> Normalisation {
-    Normalisation::Adaptive { time_constant_s: ADAPTIVE_SECONDS }
+    Normalisation::Adaptive {
+        time_constant_s: ADAPTIVE_SECONDS,
+    }
 }
 
 /// Decodes a stream of feature frames, one face per four frames, carrying (PrevS, PrevT).
@@ -79,11 +81,18 @@ impl RealtimeDecoder {
                     let pos = end as usize - 1;
                     (
                         model.sequences[seq as usize][pos],
-                        Source::Sequence { sequence: seq, position: pos as u8 },
+                        Source::Sequence {
+                            sequence: seq,
+                            position: pos as u8,
+                        },
                         choice.score,
                     )
                 }
-                Prev::State(n) => (model.states[n as usize], Source::State { state: n }, choice.score),
+                Prev::State(n) => (
+                    model.states[n as usize],
+                    Source::State { state: n },
+                    choice.score,
+                ),
                 Prev::Silent => (model.silence_shape, Source::Silence, 0.0),
             }
         } else {
@@ -92,7 +101,12 @@ impl RealtimeDecoder {
         };
         let index = self.next_index;
         self.next_index += 1;
-        Some(FaceFrame { index, shape: self.smoother.push(shape, source), source, log_prob })
+        Some(FaceFrame {
+            index,
+            shape: self.smoother.push(shape, source),
+            source,
+            log_prob,
+        })
     }
 }
 
@@ -117,7 +131,11 @@ impl RealtimeSynth {
     ) -> Result<Self, FeatureError> {
         let frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
         let decoder = RealtimeDecoder::new(&model, voiced_min, smoothing);
-        Ok(Self { model, frontend, decoder })
+        Ok(Self {
+            model,
+            frontend,
+            decoder,
+        })
     }
 
     /// The model in use.
@@ -146,4 +164,38 @@ impl RealtimeSynth {
         self.frontend.reset();
         self.decoder.reset();
     }
+}
+
+/// Runs the real-time synthesiser over a whole recording, in 128-sample blocks as an
+/// AudioWorklet would, and returns one face per 40 ms of input (the CLI's `--realtime`).
+pub fn run_realtime(
+    model: &Model,
+    samples: &[f32],
+    sample_rate: u32,
+    normalisation: Normalisation,
+    smoothing: SmoothingSettings,
+    voiced_min: usize,
+) -> Result<Vec<FaceFrame>, FeatureError> {
+    let mut synth = RealtimeSynth::new(
+        model.clone(),
+        sample_rate,
+        normalisation,
+        smoothing,
+        voiced_min,
+    )?;
+    let faces = (samples.len() as u64 * crate::face::FACE_FPS as u64)
+        .div_ceil(sample_rate.max(1) as u64) as usize;
+    let mut frames = Vec::with_capacity(faces + 4);
+    for block in samples.chunks(128) {
+        synth.push(block, &mut |f: &FaceFrame| frames.push(*f));
+    }
+    // Trailing silence flushes the front end's lookahead so the last faces come out.
+    let flush = vec![0.0f32; 128];
+    let mut guard = 0;
+    while frames.len() < faces && guard < 64 {
+        synth.push(&flush, &mut |f: &FaceFrame| frames.push(*f));
+        guard += 1;
+    }
+    frames.truncate(faces);
+    Ok(frames)
 }

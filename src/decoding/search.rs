@@ -30,7 +30,12 @@ struct Entry {
 }
 
 /// Finds the lines covering `obs` (4 symbols per face frame) starting from `start`.
-pub fn search_segment(model: &Model, settings: &DecodeSettings, obs: &[[u8; 5]], start: Prev) -> Vec<Line> {
+pub fn search_segment(
+    model: &Model,
+    settings: &DecodeSettings,
+    obs: &[[u8; 5]],
+    start: Prev,
+) -> Vec<Line> {
     let frames = obs.len() / FRAMES_PER_FACE;
     let range = settings.search_range.clamp(1, crate::model::SEQUENCE_LEN);
     match settings.search {
@@ -42,7 +47,16 @@ pub fn search_segment(model: &Model, settings: &DecodeSettings, obs: &[[u8; 5]],
             let mut from = 0;
             while from < frames {
                 let to = (from + part).min(frames);
-                let part_lines = best_path(model, settings, obs, from, to, prev, range, settings.max_levels.max(1));
+                let part_lines = best_path(
+                    model,
+                    settings,
+                    obs,
+                    from,
+                    to,
+                    prev,
+                    range,
+                    settings.max_levels.max(1),
+                );
                 if let Some(last) = part_lines.last() {
                     prev = last.choice.next;
                 }
@@ -73,7 +87,12 @@ fn best_path(
     // The level limit must still allow covering the part: levels * range >= n.
     let max_levels = max_levels.max(n.div_ceil(range));
     let mut entries: Vec<Vec<Entry>> = vec![Vec::new(); n + 1];
-    entries[0].push(Entry { prev: start, levels: 0, score: 0.0, back: None });
+    entries[0].push(Entry {
+        prev: start,
+        levels: 0,
+        score: 0.0,
+        back: None,
+    });
     let mut cache: Vec<[Option<WindowBest>; 5]> = vec![[None; 5]; n];
     for f in 0..n {
         for i in 0..entries[f].len() {
@@ -84,7 +103,8 @@ fn best_path(
             for len in 1..=range.min(n - f) {
                 let a = (from + f) * FRAMES_PER_FACE;
                 let window = &obs[a..a + len * FRAMES_PER_FACE];
-                let best = *cache[f][len - 1].get_or_insert_with(|| window_best(model, settings, window, len));
+                let best = *cache[f][len - 1]
+                    .get_or_insert_with(|| window_best(model, settings, window, len));
                 let choice = decide(model, e.prev, window, len, &best);
                 let cand = Entry {
                     prev: choice.next,
@@ -94,7 +114,8 @@ fn best_path(
                 };
                 let slot = &mut entries[f + len];
                 // Paths whose level count differs are kept apart only when the limit can bind.
-                let same = |x: &Entry| x.prev == cand.prev && (max_levels >= n || x.levels == cand.levels);
+                let same =
+                    |x: &Entry| x.prev == cand.prev && (max_levels >= n || x.levels == cand.levels);
                 match slot.iter_mut().find(|x| same(x)) {
                     Some(x) if x.score >= cand.score => {}
                     Some(x) => *x = cand,
@@ -112,7 +133,11 @@ fn best_path(
     let mut lines = Vec::new();
     let (mut f, mut i) = (n, best.map_or(0, |b| b.0));
     while let Some((pf, pi, choice)) = entries[f].get(i).and_then(|e| e.back) {
-        lines.push(Line { start: from + pf, len: f - pf, choice });
+        lines.push(Line {
+            start: from + pf,
+            len: f - pf,
+            choice,
+        });
         f = pf;
         i = pi;
     }

@@ -76,7 +76,11 @@ impl LinearMap {
             .cholesky()
             .map(|c| c.solve(&xty))
             .unwrap_or_else(|| DMatrix::zeros(d + 1, SHAPE_DIMS));
-        Self { weights, mean, scale }
+        Self {
+            weights,
+            mean,
+            scale,
+        }
     }
 
     fn predict(&self, x: &[f64]) -> FaceShape {
@@ -84,8 +88,14 @@ impl LinearMap {
         let mut s = FaceShape::default();
         for (c, o) in s.xy.iter_mut().enumerate() {
             let mut v = self.weights[(d, c)];
-            for i in 0..d {
-                v += (x[i] - self.mean[i]) / self.scale[i] * self.weights[(i, c)];
+            for (i, ((xi, m), sc)) in x
+                .iter()
+                .zip(&self.mean)
+                .zip(&self.scale)
+                .enumerate()
+                .take(d)
+            {
+                v += (xi - m) / sc * self.weights[(i, c)];
             }
             *o = v as f32;
         }
@@ -112,7 +122,9 @@ impl EnergyBaseline {
 
     /// Predicts every face frame of `clip`.
     pub fn predict(&self, clip: &PreparedClip) -> Vec<FaceShape> {
-        (0..clip.faces.len()).map(|j| self.0.predict(&[face_features(clip, j)[0] as f64])).collect()
+        (0..clip.faces.len())
+            .map(|j| self.0.predict(&[face_features(clip, j)[0] as f64]))
+            .collect()
     }
 }
 
@@ -194,6 +206,8 @@ impl RidgeBaseline {
 
     /// Predicts every face frame of `clip`.
     pub fn predict(&self, clip: &PreparedClip) -> Vec<FaceShape> {
-        (0..clip.faces.len()).map(|j| self.0.predict(&context_vector(clip, j))).collect()
+        (0..clip.faces.len())
+            .map(|j| self.0.predict(&context_vector(clip, j)))
+            .collect()
     }
 }

@@ -52,12 +52,23 @@ pub fn score_clip(
     found: &[bool],
 ) -> ClipScore {
     let n = predicted.len().min(truth.len());
-    let keep: Vec<usize> = (0..n).filter(|&j| found.get(j).copied().unwrap_or(true)).collect();
-    let ph: Vec<f64> = keep.iter().map(|&j| predicted[j].lip_height() as f64).collect();
+    let keep: Vec<usize> = (0..n)
+        .filter(|&j| found.get(j).copied().unwrap_or(true))
+        .collect();
+    let ph: Vec<f64> = keep
+        .iter()
+        .map(|&j| predicted[j].lip_height() as f64)
+        .collect();
     let th: Vec<f64> = keep.iter().map(|&j| truth[j].lip_height() as f64).collect();
-    let pw: Vec<f64> = keep.iter().map(|&j| predicted[j].lip_width() as f64).collect();
+    let pw: Vec<f64> = keep
+        .iter()
+        .map(|&j| predicted[j].lip_width() as f64)
+        .collect();
     let tw: Vec<f64> = keep.iter().map(|&j| truth[j].lip_width() as f64).collect();
-    let sq: f64 = keep.iter().map(|&j| predicted[j].distance_sq(&truth[j]) as f64).sum();
+    let sq: f64 = keep
+        .iter()
+        .map(|&j| predicted[j].distance_sq(&truth[j]) as f64)
+        .sum();
     let rmse = (sq / (keep.len().max(1) * SHAPE_POINTS) as f64).sqrt();
     let mut counts = [0usize; 3];
     if let Some(src) = sources {
@@ -102,7 +113,11 @@ impl ModeSummary {
     /// Averages the scores of `mode`.
     pub fn of(mode: &str, scores: &[ClipScore]) -> Self {
         let n = scores.len().max(1) as f64;
-        let mut s = Self { mode: mode.to_string(), clips: scores.len(), ..Default::default() };
+        let mut s = Self {
+            mode: mode.to_string(),
+            clips: scores.len(),
+            ..Default::default()
+        };
         for c in scores {
             s.lip_height_r += c.lip_height_r / n;
             s.lip_width_r += c.lip_width_r / n;

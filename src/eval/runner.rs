@@ -3,7 +3,7 @@
 use super::baselines::{EnergyBaseline, NearestBaseline, RidgeBaseline};
 use super::metrics::{score_clip, ClipScore, ModeSummary};
 use crate::corpus::Clip;
-use crate::decoding::{synthesize, DecodeSettings, FaceFrame, RealtimeSynth, SearchKind, Source, SynthError};
+use crate::decoding::{run_realtime, synthesize, DecodeSettings, SearchKind, Source, SynthError};
 use crate::face::FaceShape;
 use crate::features::{self, FeatureError, Normalisation};
 use crate::model::Model;
@@ -119,43 +119,47 @@ pub struct EvalReport {
     pub clips: Vec<(String, Vec<ClipScore>)>,
 }
 
-fn realtime_track(
-    model: &Model,
-    clip: &Clip,
-    normalisation: Normalisation,
-    settings: &EvalSettings,
-) -> Result<Vec<FaceFrame>, FeatureError> {
-    let mut synth = RealtimeSynth::new(
-        model.clone(),
-        clip.audio.sample_rate,
-        normalisation,
-        settings.realtime_smoothing.clone(),
-        settings.voiced_min,
-    )?;
-    let mut frames = Vec::new();
-    for block in clip.audio.samples.chunks(128) {
-        synth.push(block, &mut |f: &FaceFrame| frames.push(*f));
-    }
-    // Flush the front end's lookahead with silence so the last faces come out.
-    let pad = vec![0.0f32; clip.audio.sample_rate as usize / 10];
-    synth.push(&pad, &mut |f: &FaceFrame| frames.push(*f));
-    Ok(frames)
-}
-
 /// Scores `model` on `test` clips in every mode, and baselines fitted on `train` clips.
-pub fn evaluate(model: &Model, train: &[Clip], test: &[Clip], settings: &EvalSettings) -> Result<EvalReport, EvalError> {
+pub fn evaluate(
+    model: &Model,
+    train: &[Clip],
+    test: &[Clip],
+    settings: &EvalSettings,
+) -> Result<EvalReport, EvalError> {
     if test.is_empty() {
         return Err(EvalError::NoClips);
     }
-    let prep_settings = TrainSettings { frontend: model.frontend.clone(), voiced_min: settings.voiced_min, ..TrainSettings::default() };
-    let truth: Vec<PreparedClip> = test.par_iter().map(|c| prepare_clip(c, &prep_settings)).collect::<Result<_, _>>()?;
+    let prep_settings = TrainSettings {
+        frontend: model.frontend.clone(),
+        voiced_min: settings.voiced_min,
+        ..TrainSettings::default()
+    };
+    let truth: Vec<PreparedClip> = test
+        .par_iter()
+        .map(|c| prepare_clip(c, &prep_settings))
+        .collect::<Result<_, _>>()?;
     let mut per_mode: Vec<(EvalMode, Vec<ClipScore>)> = Vec::new();
     let score = |i: usize, shapes: &[FaceShape], sources: Option<&[Source]>| {
-        score_clip(&test[i].info.id, shapes, sources, &truth[i].faces, &truth[i].voiced_faces.iter().zip(&truth[i].silent_faces).map(|(a, b)| *a || *b).collect::<Vec<_>>())
+        score_clip(
+            &test[i].info.id,
+            shapes,
+            sources,
+            &truth[i].faces,
+            &truth[i]
+                .voiced_faces
+                .iter()
+                .zip(&truth[i].silent_faces)
+                .map(|(a, b)| *a || *b)
+                .collect::<Vec<_>>(),
+        )
     };
     for mode in [EvalMode::PaperOffline, EvalMode::ExactOffline] {
         let decode = DecodeSettings {
-            search: if mode == EvalMode::PaperOffline { SearchKind::Paper } else { SearchKind::Exact },
+            search: if mode == EvalMode::PaperOffline {
+                SearchKind::Paper
+            } else {
+                SearchKind::Exact
+            },
             voiced_min: settings.voiced_min,
             ..DecodeSettings::default()
         };
@@ -163,8 +167,17 @@ pub fn evaluate(model: &Model, train: &[Clip], test: &[Clip], settings: &EvalSet
             .into_par_iter()
             .map(|i| {
                 let c = &test[i];
-                let track = synthesize(model, &c.audio.samples, c.audio.sample_rate, &decode, &settings.smoothing)
-                    .map_err(|source| EvalError::Synth { clip: c.info.id.clone(), source })?;
+                let track = synthesize(
+                    model,
+                    &c.audio.samples,
+                    c.audio.sample_rate,
+                    &decode,
+                    &settings.smoothing,
+                )
+                .map_err(|source| EvalError::Synth {
+                    clip: c.info.id.clone(),
+                    source,
+                })?;
                 let shapes: Vec<FaceShape> = track.frames.iter().map(|f| f.shape).collect();
                 let sources: Vec<Source> = track.frames.iter().map(|f| f.source).collect();
                 Ok(score(i, &shapes, Some(&sources)))
@@ -180,7 +193,14 @@ pub fn evaluate(model: &Model, train: &[Clip], test: &[Clip], settings: &EvalSet
                 Some(n) => n.clone(),
                 None => calibration_from(test, i, &model.frontend)?,
             };
-            let frames = realtime_track(model, c, norm, settings)?;
+            let frames = run_realtime(
+                model,
+                &c.audio.samples,
+                c.audio.sample_rate,
+                norm,
+                settings.realtime_smoothing.clone(),
+                settings.voiced_min,
+            )?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok(score(i, &shapes, Some(&sources)))
@@ -188,31 +208,52 @@ pub fn evaluate(model: &Model, train: &[Clip], test: &[Clip], settings: &EvalSet
         .collect::<Result<_, EvalError>>()?;
     per_mode.push((EvalMode::Realtime, rt_scores));
     if !settings.skip_baselines && !train.is_empty() {
-        let train_prep: Vec<PreparedClip> =
-            train.par_iter().map(|c| prepare_clip(c, &prep_settings)).collect::<Result<_, _>>()?;
+        let train_prep: Vec<PreparedClip> = train
+            .par_iter()
+            .map(|c| prepare_clip(c, &prep_settings))
+            .collect::<Result<_, _>>()?;
         let energy = EnergyBaseline::fit(&train_prep);
         let nearest = NearestBaseline::fit(&train_prep, settings.nearest_frames);
         let ridge = RidgeBaseline::fit(&train_prep, settings.ridge_lambda);
         let run = |f: &(dyn Fn(&PreparedClip) -> Vec<FaceShape> + Sync)| -> Vec<ClipScore> {
-            (0..test.len()).into_par_iter().map(|i| score(i, &f(&truth[i]), None)).collect()
+            (0..test.len())
+                .into_par_iter()
+                .map(|i| score(i, &f(&truth[i]), None))
+                .collect()
         };
         per_mode.push((EvalMode::Energy, run(&|p| energy.predict(p))));
         per_mode.push((EvalMode::Nearest, run(&|p| nearest.predict(p))));
         per_mode.push((EvalMode::Ridge, run(&|p| ridge.predict(p))));
     }
     Ok(EvalReport {
-        summary: per_mode.iter().map(|(m, s)| ModeSummary::of(m.name(), s)).collect(),
-        clips: per_mode.into_iter().map(|(m, s)| (m.name().to_string(), s)).collect(),
+        summary: per_mode
+            .iter()
+            .map(|(m, s)| ModeSummary::of(m.name(), s))
+            .collect(),
+        clips: per_mode
+            .into_iter()
+            .map(|(m, s)| (m.name().to_string(), s))
+            .collect(),
     })
 }
 
 /// Fixed normalisation measured on the previous test clip of the same speaker (wrapping around),
 /// as a user's calibration before speaking would be.
-fn calibration_from(test: &[Clip], i: usize, cfg: &features::FrontEndConfig) -> Result<Normalisation, FeatureError> {
+fn calibration_from(
+    test: &[Clip],
+    i: usize,
+    cfg: &features::FrontEndConfig,
+) -> Result<Normalisation, FeatureError> {
     let speaker = &test[i].info.speaker;
     let n = test.len();
-    let other = (1..n).map(|k| (i + n - k) % n).find(|&k| &test[k].info.speaker == speaker).unwrap_or(i);
+    let other = (1..n)
+        .map(|k| (i + n - k) % n)
+        .find(|&k| &test[k].info.speaker == speaker)
+        .unwrap_or(i);
     let c = &test[other];
     let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg)?;
-    Ok(Normalisation::Fixed { means: a.means, threshold: a.threshold })
+    Ok(Normalisation::Fixed {
+        means: a.means,
+        threshold: a.threshold,
+    })
 }

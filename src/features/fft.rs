@@ -60,6 +60,7 @@ impl RealPowerSpectrum {
         let z0 = self.packed[0];
         power[0] = square(z0.re + z0.im);
         power[half] = square(z0.re - z0.im);
+        #[allow(clippy::needless_range_loop)] // k and half - k index the same buffer
         for k in 1..half {
             let a = self.packed[k];
             let b = self.packed[half - k].conj();

@@ -80,7 +80,8 @@ impl EnergyHistogram {
     pub fn add(&mut self, log_energy: f32) {
         let offset = (log_energy_to_db(log_energy) - self.floor_db) / self.settings.bin_db;
         // Offsets below half a bin are the floor itself: digital silence.
-        if !(offset >= 0.5) {
+        // NaN offsets fail this test too, which is what we want.
+        if offset.is_nan() || offset < 0.5 {
             return;
         }
         let bin = (offset as usize).min(self.counts.len() - 1);
@@ -143,7 +144,7 @@ impl EnergyHistogram {
             if valley > s.max_valley_ratio * v {
                 continue;
             }
-            if secondary.map_or(true, |(_, best)| v > best) {
+            if secondary.is_none_or(|(_, best)| v > best) {
                 secondary = Some((i, v));
             }
         }

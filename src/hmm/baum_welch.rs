@@ -117,7 +117,11 @@ pub fn log_likelihood(model: &DiscreteHmm, obs: &[u8]) -> Result<f64, HmmError> 
 
 fn validate(model: &DiscreteHmm, obs: &[u8]) -> Result<(), HmmError> {
     check_symbols(obs, model.symbols)?;
-    let min_len = if model.must_end_in_last { HMM_STATES } else { 1 };
+    let min_len = if model.must_end_in_last {
+        HMM_STATES
+    } else {
+        1
+    };
     if obs.len() < min_len {
         return Err(HmmError::SequenceTooShort {
             len: obs.len(),
@@ -129,7 +133,12 @@ fn validate(model: &DiscreteHmm, obs: &[u8]) -> Result<(), HmmError> {
 
 /// One E-step over a sequence. Returns its log-likelihood, or `None` if it is impossible under the
 /// current model (it then contributes nothing).
-fn accumulate(model: &DiscreteHmm, obs: &[u8], acc: &mut Accumulator, work: &mut Work) -> Option<f64> {
+fn accumulate(
+    model: &DiscreteHmm,
+    obs: &[u8],
+    acc: &mut Accumulator,
+    work: &mut Work,
+) -> Option<f64> {
     let n = HMM_STATES;
     let len = obs.len();
     work.resize(len);
@@ -169,7 +178,10 @@ fn accumulate(model: &DiscreteHmm, obs: &[u8], acc: &mut Accumulator, work: &mut
             acc.emit_den[s] += gamma;
             if t + 1 < len {
                 acc.stay_den[s] += gamma;
-                let xi_stay = alpha[t * n + s] * model.stay[s] * model.b(s, obs[t + 1]) * beta[(t + 1) * n + s]
+                let xi_stay = alpha[t * n + s]
+                    * model.stay[s]
+                    * model.b(s, obs[t + 1])
+                    * beta[(t + 1) * n + s]
                     / (work.scale[t + 1] * p_hat);
                 acc.stay_num[s] += xi_stay;
             }
@@ -249,7 +261,12 @@ pub fn train(
     }
 }
 
-fn maximise(model: &mut DiscreteHmm, acc: &Accumulator, background: &[f64], settings: &TrainSettings) {
+fn maximise(
+    model: &mut DiscreteHmm,
+    acc: &Accumulator,
+    background: &[f64],
+    settings: &TrainSettings,
+) {
     let k = model.symbols;
     for s in 0..HMM_STATES - 1 {
         if acc.stay_den[s] > 0.0 {
@@ -264,7 +281,8 @@ fn maximise(model: &mut DiscreteHmm, acc: &Accumulator, background: &[f64], sett
         }
         for sym in 0..k {
             let bg = background.get(sym).copied().unwrap_or(1.0 / k as f64);
-            model.emit[s * k + sym] = (acc.emit_num[s * k + sym] + settings.emission_prior * bg) / den;
+            model.emit[s * k + sym] =
+                (acc.emit_num[s * k + sym] + settings.emission_prior * bg) / den;
         }
     }
     model.normalise_emissions(settings.emission_floor);
@@ -357,7 +375,8 @@ mod tests {
             })
             .collect();
         let refs: Vec<&[u8]> = seqs.iter().map(|s| s.as_slice()).collect();
-        let mut model = DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true).unwrap();
+        let mut model =
+            DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true).unwrap();
         let settings = TrainSettings {
             max_iterations: 50,
             tolerance: 0.0,
@@ -366,9 +385,21 @@ mod tests {
         };
         let report = train(&mut model, &refs, &[1.0 / 3.0; 3], &settings).unwrap();
         assert!(report.final_log_likelihood >= report.initial_log_likelihood);
-        assert!(model.b(1, 1) > 0.8, "state 1 should emit symbol 1: {:?}", model.emit);
-        assert!(model.b(2, 2) > 0.8, "state 2 should emit symbol 2: {:?}", model.emit);
-        assert!(model.b(3, 0) > 0.8, "state 3 should emit symbol 0: {:?}", model.emit);
+        assert!(
+            model.b(1, 1) > 0.8,
+            "state 1 should emit symbol 1: {:?}",
+            model.emit
+        );
+        assert!(
+            model.b(2, 2) > 0.8,
+            "state 2 should emit symbol 2: {:?}",
+            model.emit
+        );
+        assert!(
+            model.b(3, 0) > 0.8,
+            "state 3 should emit symbol 0: {:?}",
+            model.emit
+        );
     }
 
     #[test]
@@ -392,13 +423,23 @@ mod tests {
         let bad = [vec![0u8, 1, 5, 1]];
         let refs: Vec<&[u8]> = bad.iter().map(|s| s.as_slice()).collect();
         let err = train(&mut model, &refs, &[], &TrainSettings::default()).unwrap_err();
-        assert!(matches!(err, HmmError::SymbolOutOfRange { symbol: 5, position: 2, .. }));
+        assert!(matches!(
+            err,
+            HmmError::SymbolOutOfRange {
+                symbol: 5,
+                position: 2,
+                ..
+            }
+        ));
         let short = [vec![0u8, 1]];
         let refs: Vec<&[u8]> = short.iter().map(|s| s.as_slice()).collect();
         assert!(matches!(
             train(&mut model, &refs, &[], &TrainSettings::default()),
             Err(HmmError::SequenceTooShort { .. })
         ));
-        assert_eq!(train(&mut model, &[], &[], &TrainSettings::default()), Err(HmmError::NoData));
+        assert_eq!(
+            train(&mut model, &[], &[], &TrainSettings::default()),
+            Err(HmmError::NoData)
+        );
     }
 }

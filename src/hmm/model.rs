@@ -99,7 +99,8 @@ impl DiscreteHmm {
             let total = occupancy[s] + prior;
             for k in 0..symbols {
                 let bg = background.get(k).copied().unwrap_or(1.0 / symbols as f64);
-                model.emit[s * symbols + k] = (counts[s * symbols + k] + prior * bg) / total.max(1e-300);
+                model.emit[s * symbols + k] =
+                    (counts[s * symbols + k] + prior * bg) / total.max(1e-300);
             }
             if s + 1 < HMM_STATES && occupancy[s] > 0.0 {
                 // Expected duration in a state = occupancy / visits; stay = 1 - 1/duration.

@@ -94,9 +94,16 @@ pub struct StoredModel {
 }
 
 fn quantise(values: &[f32]) -> StoredEmissions {
-    let lowest = values.iter().copied().filter(|v| v.is_finite()).fold(0.0f32, f32::min);
+    let lowest = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f32, f32::min);
     if lowest >= 0.0 {
-        return StoredEmissions::Levels { lowest: 0.0, levels: vec![0; values.len()] };
+        return StoredEmissions::Levels {
+            lowest: 0.0,
+            levels: vec![0; values.len()],
+        };
     }
     let levels = values
         .iter()
@@ -161,25 +168,43 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
         return Err(ModelError::NotAModel);
     }
     if bytes.len() < HEADER_LEN {
-        return Err(ModelError::Truncated { expected: HEADER_LEN, actual: bytes.len() });
+        return Err(ModelError::Truncated {
+            expected: HEADER_LEN,
+            actual: bytes.len(),
+        });
     }
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
     if version > FORMAT_VERSION {
-        return Err(ModelError::NewerVersion { found: version, supported: FORMAT_VERSION });
+        return Err(ModelError::NewerVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
     }
     let len = u32::from_le_bytes([bytes[6], bytes[7], bytes[8], bytes[9]]) as usize;
     let expected = HEADER_LEN.saturating_add(len).saturating_add(CRC_LEN);
     if bytes.len() < expected {
-        return Err(ModelError::Truncated { expected, actual: bytes.len() });
+        return Err(ModelError::Truncated {
+            expected,
+            actual: bytes.len(),
+        });
     }
     let payload = &bytes[HEADER_LEN..HEADER_LEN + len];
     let crc_at = HEADER_LEN + len;
-    let stored_crc = u32::from_le_bytes([bytes[crc_at], bytes[crc_at + 1], bytes[crc_at + 2], bytes[crc_at + 3]]);
+    let stored_crc = u32::from_le_bytes([
+        bytes[crc_at],
+        bytes[crc_at + 1],
+        bytes[crc_at + 2],
+        bytes[crc_at + 3],
+    ]);
     let crc = crc32fast::hash(payload);
     if crc != stored_crc {
-        return Err(ModelError::Corrupted { expected: stored_crc, found: crc });
+        return Err(ModelError::Corrupted {
+            expected: stored_crc,
+            found: crc,
+        });
     }
-    let stored: StoredModel = postcard::from_bytes(payload).map_err(|e| ModelError::Decode(e.to_string()))?;
+    let stored: StoredModel =
+        postcard::from_bytes(payload).map_err(|e| ModelError::Decode(e.to_string()))?;
     let model = Model {
         frontend: stored.frontend,
         codebooks: stored.codebooks,

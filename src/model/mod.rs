@@ -7,7 +7,9 @@ pub mod format;
 mod units;
 
 pub use format::{from_bytes, to_bytes, ModelError, FORMAT_VERSION, MAGIC};
-pub use units::{subsequence_index, subsequence_span, GroupTable, UnitTables, SEQUENCE_LEN, SUBSEQUENCES};
+pub use units::{
+    subsequence_index, subsequence_span, GroupTable, UnitTables, SEQUENCE_LEN, SUBSEQUENCES,
+};
 
 use crate::face::FaceShape;
 use crate::features::{FrontEndConfig, GROUP_DIMS};
@@ -75,7 +77,10 @@ impl Model {
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |what: String| Err(ModelError::Inconsistent(what));
         if self.codebooks.len() != GROUPS {
-            return bad(format!("{} codebooks, expected {GROUPS}", self.codebooks.len()));
+            return bad(format!(
+                "{} codebooks, expected {GROUPS}",
+                self.codebooks.len()
+            ));
         }
         for (g, cb) in self.codebooks.iter().enumerate() {
             if cb.dims != GROUP_DIMS[g] || cb.is_empty() || cb.len() > 256 {
@@ -86,8 +91,12 @@ impl Model {
                     GROUP_DIMS[g]
                 ));
             }
-            if cb.centroids.len() != cb.len() * cb.dims || cb.centroids.iter().any(|v| !v.is_finite()) {
-                return bad(format!("codebook {g} has a ragged or non-finite centroid table"));
+            if cb.centroids.len() != cb.len() * cb.dims
+                || cb.centroids.iter().any(|v| !v.is_finite())
+            {
+                return bad(format!(
+                    "codebook {g} has a ragged or non-finite centroid table"
+                ));
             }
         }
         if self.states.is_empty() {
@@ -95,7 +104,10 @@ impl Model {
         }
         let units = self.states.len() + self.sequences.len() * SUBSEQUENCES;
         if self.units.groups.len() != GROUPS {
-            return bad(format!("{} HMM groups, expected {GROUPS}", self.units.groups.len()));
+            return bad(format!(
+                "{} HMM groups, expected {GROUPS}",
+                self.units.groups.len()
+            ));
         }
         for (g, table) in self.units.groups.iter().enumerate() {
             if table.symbols != self.codebooks[g].len() {
@@ -105,7 +117,9 @@ impl Model {
                     self.codebooks[g].len()
                 ));
             }
-            table.check(units).map_err(|e| ModelError::Inconsistent(format!("group {g}: {e}")))?;
+            table
+                .check(units)
+                .map_err(|e| ModelError::Inconsistent(format!("group {g}: {e}")))?;
         }
         let shapes_finite = self.states.iter().all(FaceShape::is_finite)
             && self.sequences.iter().flatten().all(FaceShape::is_finite)

@@ -19,7 +19,11 @@ pub fn subsequence_index(start: usize, len: usize) -> usize {
 
 /// (start, len) of sub-sequence `index`, the inverse of [`subsequence_index`].
 pub fn subsequence_span(index: usize) -> (usize, usize) {
-    let len = LENGTH_OFFSETS.iter().rposition(|&o| o <= index).unwrap_or(0) + 1;
+    let len = LENGTH_OFFSETS
+        .iter()
+        .rposition(|&o| o <= index)
+        .unwrap_or(0)
+        + 1;
     (index - LENGTH_OFFSETS[len - 1], len)
 }
 
@@ -47,9 +51,17 @@ impl GroupTable {
             return Err(format!("transition tables do not hold {units} units"));
         }
         if self.log_emit.len() != units * HMM_STATES * self.symbols {
-            return Err(format!("emission table does not hold {units} units x {} symbols", self.symbols));
+            return Err(format!(
+                "emission table does not hold {units} units x {} symbols",
+                self.symbols
+            ));
         }
-        if self.log_emit.iter().chain(&self.log_stay).any(|v| v.is_nan() || *v > 1e-3) {
+        if self
+            .log_emit
+            .iter()
+            .chain(&self.log_stay)
+            .any(|v| v.is_nan() || *v > 1e-3)
+        {
             return Err("a log-probability is NaN or positive".into());
         }
         Ok(())
@@ -57,10 +69,19 @@ impl GroupTable {
 
     /// Viterbi log-probability of unit `unit` on the symbols `obs`.
     #[inline]
-    pub fn score(&self, unit: usize, must_end_in_last: bool, obs: impl IntoIterator<Item = u8>) -> f32 {
+    pub fn score(
+        &self,
+        unit: usize,
+        must_end_in_last: bool,
+        obs: impl IntoIterator<Item = u8>,
+    ) -> f32 {
         let t = unit * HMM_STATES;
-        let stay: &[f32; HMM_STATES] = self.log_stay[t..t + HMM_STATES].try_into().unwrap_or(&[0.0; HMM_STATES]);
-        let mv: &[f32; HMM_STATES] = self.log_move[t..t + HMM_STATES].try_into().unwrap_or(&[0.0; HMM_STATES]);
+        let stay: &[f32; HMM_STATES] = self.log_stay[t..t + HMM_STATES]
+            .try_into()
+            .unwrap_or(&[0.0; HMM_STATES]);
+        let mv: &[f32; HMM_STATES] = self.log_move[t..t + HMM_STATES]
+            .try_into()
+            .unwrap_or(&[0.0; HMM_STATES]);
         let e = t * self.symbols;
         viterbi_log(
             stay,

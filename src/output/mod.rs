@@ -3,12 +3,13 @@
 
 mod rhubarb;
 
-pub use rhubarb::{mouth_cues, to_rhubarb_tsv, MouthCue, RhubarbShape, ShapeStats};
 #[cfg(not(target_arch = "wasm32"))]
 pub use rhubarb::to_rhubarb_json;
+pub use rhubarb::{mouth_cues, to_rhubarb_tsv, MouthCue, RhubarbShape, ShapeStats};
 
 use crate::decoding::{FaceFrame, Source};
 use crate::face::{FACE_FPS, SHAPE_POINT_IDS};
+#[cfg(not(target_arch = "wasm32"))]
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -33,7 +34,9 @@ pub fn to_csv(frames: &[FaceFrame]) -> String {
         }
         let (seq, pos, state) = match f.source {
             Source::Silence => (String::new(), String::new(), String::new()),
-            Source::Sequence { sequence, position } => (sequence.to_string(), position.to_string(), String::new()),
+            Source::Sequence { sequence, position } => {
+                (sequence.to_string(), position.to_string(), String::new())
+            }
             Source::State { state } => (String::new(), String::new(), state.to_string()),
         };
         let _ = writeln!(
@@ -49,6 +52,7 @@ pub fn to_csv(frames: &[FaceFrame]) -> String {
     out
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Serialize)]
 struct JsonFrame<'a> {
     frame: u64,
@@ -66,6 +70,7 @@ struct JsonFrame<'a> {
     log_prob: f32,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Serialize)]
 struct JsonTrack<'a> {
     fps: u32,
@@ -84,7 +89,9 @@ pub fn to_json(frames: &[FaceFrame]) -> String {
             .map(|f| {
                 let (sequence, position, state) = match f.source {
                     Source::Silence => (None, None, None),
-                    Source::Sequence { sequence, position } => (Some(sequence), Some(position), None),
+                    Source::Sequence { sequence, position } => {
+                        (Some(sequence), Some(position), None)
+                    }
                     Source::State { state } => (None, None, Some(state)),
                 };
                 JsonFrame {

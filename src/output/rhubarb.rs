@@ -93,10 +93,15 @@ fn percentile(mut v: Vec<f32>, p: f32) -> f32 {
 impl ShapeStats {
     /// Ranges of the states' and sequences' shapes of `model`.
     pub fn of_model(model: &Model) -> Self {
-        let shapes: Vec<&FaceShape> = model.states.iter().chain(model.sequences.iter().flatten()).collect();
+        let shapes: Vec<&FaceShape> = model
+            .states
+            .iter()
+            .chain(model.sequences.iter().flatten())
+            .collect();
         Self {
             open_height: percentile(shapes.iter().map(|s| s.lip_height()).collect(), 0.9).max(1e-3),
-            neutral_width: percentile(shapes.iter().map(|s| s.lip_width()).collect(), 0.5).max(1e-3),
+            neutral_width: percentile(shapes.iter().map(|s| s.lip_width()).collect(), 0.5)
+                .max(1e-3),
             lower_lip: percentile(shapes.iter().map(|s| lower_lip(s)).collect(), 0.5),
             closed_height: model.layout.closed_lip_height,
         }
@@ -140,7 +145,11 @@ pub fn mouth_cues(frames: &[FaceFrame], stats: &ShapeStats) -> Vec<MouthCue> {
         let end = start + frame_s;
         match cues.last_mut() {
             Some(c) if c.value == letter => c.end = end,
-            _ => cues.push(MouthCue { start, end, value: letter }),
+            _ => cues.push(MouthCue {
+                start,
+                end,
+                value: letter,
+            }),
         }
     }
     cues

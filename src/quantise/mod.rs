@@ -1,7 +1,9 @@
 //! Vector quantisation: k-means++ codebooks, one per acoustic feature group.
 
+#[cfg(not(target_arch = "wasm32"))]
 mod kmeans;
 
+#[cfg(not(target_arch = "wasm32"))]
 pub use kmeans::{kmeans, KMeansResult, KMeansSettings};
 
 use serde::{Deserialize, Serialize};

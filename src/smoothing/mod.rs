@@ -62,8 +62,19 @@ impl SmoothingSettings {
                     self.state_state
                 }
             }
-            (State { .. }, Sequence { .. }) | (Sequence { .. }, State { .. }) => self.state_sequence,
-            (Sequence { sequence: q, position: p }, Sequence { sequence: r, position: o }) => {
+            (State { .. }, Sequence { .. }) | (Sequence { .. }, State { .. }) => {
+                self.state_sequence
+            }
+            (
+                Sequence {
+                    sequence: q,
+                    position: p,
+                },
+                Sequence {
+                    sequence: r,
+                    position: o,
+                },
+            ) => {
                 if q == r && o == p + 1 {
                     0.0
                 } else {
@@ -124,7 +135,11 @@ pub struct RealtimeSmoother {
 impl RealtimeSmoother {
     /// A smoother with the given weights.
     pub fn new(settings: SmoothingSettings, closed_lip_height: f32) -> Self {
-        Self { settings, closed_lip_height, last: None }
+        Self {
+            settings,
+            closed_lip_height,
+            last: None,
+        }
     }
 
     /// Forgets the previous face.
@@ -136,7 +151,8 @@ impl RealtimeSmoother {
     pub fn push(&mut self, shape: FaceShape, source: Source) -> FaceShape {
         let out = match &self.last {
             Some((prev, prev_source))
-                if !(self.settings.protect_closed && shape.lip_height() <= self.closed_lip_height) =>
+                if !(self.settings.protect_closed
+                    && shape.lip_height() <= self.closed_lip_height) =>
             {
                 let w = self.settings.weight(*prev_source, source);
                 weighted(&shape, &[(prev, w)])
@@ -161,11 +177,24 @@ mod tests {
 
     #[test]
     fn continuous_sequence_frames_are_untouched_and_jumps_are_softened() {
-        let shapes = [shape_with_opening(0.1), shape_with_opening(0.2), shape_with_opening(0.6)];
+        let shapes = [
+            shape_with_opening(0.1),
+            shape_with_opening(0.2),
+            shape_with_opening(0.6),
+        ];
         let sources = [
-            Source::Sequence { sequence: 3, position: 0 },
-            Source::Sequence { sequence: 3, position: 1 },
-            Source::Sequence { sequence: 9, position: 0 },
+            Source::Sequence {
+                sequence: 3,
+                position: 0,
+            },
+            Source::Sequence {
+                sequence: 3,
+                position: 1,
+            },
+            Source::Sequence {
+                sequence: 9,
+                position: 0,
+            },
         ];
         let s = SmoothingSettings::default();
         let out = smooth_offline(&shapes, &sources, &s, 0.0);
@@ -176,8 +205,16 @@ mod tests {
 
     #[test]
     fn closed_mouths_stay_closed() {
-        let shapes = [shape_with_opening(0.3), shape_with_opening(0.0), shape_with_opening(0.3)];
-        let sources = [Source::State { state: 1 }, Source::State { state: 2 }, Source::State { state: 1 }];
+        let shapes = [
+            shape_with_opening(0.3),
+            shape_with_opening(0.0),
+            shape_with_opening(0.3),
+        ];
+        let sources = [
+            Source::State { state: 1 },
+            Source::State { state: 2 },
+            Source::State { state: 1 },
+        ];
         let out = smooth_offline(&shapes, &sources, &SmoothingSettings::default(), 0.02);
         assert_eq!(out[1].lip_height(), 0.0);
         let mut rt = RealtimeSmoother::new(SmoothingSettings::default(), 0.02);

@@ -51,7 +51,13 @@ pub fn cluster(prepared: &[PreparedClip], settings: &TrainSettings) -> FaceState
         .map(|p| {
             p.voiced_faces
                 .iter()
-                .map(|&v| if v { next.next().map(|&l| l as u16) } else { None })
+                .map(|&v| {
+                    if v {
+                        next.next().map(|&l| l as u16)
+                    } else {
+                        None
+                    }
+                })
                 .collect()
         })
         .collect();
@@ -72,45 +78,56 @@ pub fn train_hmms(
     progress: &dyn Progress,
 ) -> Result<(Vec<Vec<DiscreteHmm>>, Vec<TrainReport>), TrainError> {
     progress.stage("state HMMs", states.shapes.len() as u64);
-    let per_state: Vec<Result<(Vec<DiscreteHmm>, Vec<TrainReport>), TrainError>> = (0..states.shapes.len())
-        .into_par_iter()
-        .map(|n| {
-            let mut models = Vec::with_capacity(codebooks.len());
-            let mut reports = Vec::new();
-            for (g, cb) in codebooks.iter().enumerate() {
-                let seqs: Vec<Vec<u8>> = prepared
-                    .iter()
-                    .zip(symbols)
-                    .zip(&states.labels)
-                    .flat_map(|((p, sym), labels)| {
-                        (0..p.faces.len()).filter(move |&j| labels[j] == Some(n as u16)).map(move |j| {
-                            sym[j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE].iter().map(|o| o[g]).collect()
+    let per_state: Vec<Result<(Vec<DiscreteHmm>, Vec<TrainReport>), TrainError>> =
+        (0..states.shapes.len())
+            .into_par_iter()
+            .map(|n| {
+                let mut models = Vec::with_capacity(codebooks.len());
+                let mut reports = Vec::new();
+                for (g, cb) in codebooks.iter().enumerate() {
+                    let seqs: Vec<Vec<u8>> = prepared
+                        .iter()
+                        .zip(symbols)
+                        .zip(&states.labels)
+                        .flat_map(|((p, sym), labels)| {
+                            (0..p.faces.len())
+                                .filter(move |&j| labels[j] == Some(n as u16))
+                                .map(move |j| {
+                                    sym[j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE]
+                                        .iter()
+                                        .map(|o| o[g])
+                                        .collect()
+                                })
                         })
-                    })
-                    .collect();
-                let refs: Vec<&[u8]> = seqs.iter().map(|s| s.as_slice()).collect();
-                if refs.is_empty() {
-                    // An empty cluster can only arise from duplicate shapes; it emits the background.
-                    let mut m = DiscreteHmm::uniform(cb.len(), 0.5, settings.must_end_in_last);
-                    m.emit = background[g].iter().cycle().take(m.emit.len()).copied().collect();
-                    m.normalise_emissions(settings.hmm.emission_floor);
+                        .collect();
+                    let refs: Vec<&[u8]> = seqs.iter().map(|s| s.as_slice()).collect();
+                    if refs.is_empty() {
+                        // An empty cluster can only arise from duplicate shapes; it emits the background.
+                        let mut m = DiscreteHmm::uniform(cb.len(), 0.5, settings.must_end_in_last);
+                        m.emit = background[g]
+                            .iter()
+                            .cycle()
+                            .take(m.emit.len())
+                            .copied()
+                            .collect();
+                        m.normalise_emissions(settings.hmm.emission_floor);
+                        models.push(m);
+                        continue;
+                    }
+                    let mut m = DiscreteHmm::from_uniform_segmentation(
+                        &refs,
+                        cb.len(),
+                        &background[g],
+                        settings.init_prior,
+                        settings.must_end_in_last,
+                    )?;
+                    reports.push(hmm::train(&mut m, &refs, &background[g], &settings.hmm)?);
                     models.push(m);
-                    continue;
                 }
-                let mut m = DiscreteHmm::from_uniform_segmentation(
-                    &refs,
-                    cb.len(),
-                    &background[g],
-                    settings.init_prior,
-                    settings.must_end_in_last,
-                )?;
-                reports.push(hmm::train(&mut m, &refs, &background[g], &settings.hmm)?);
-                models.push(m);
-            }
-            progress.advance(1);
-            Ok((models, reports))
-        })
-        .collect();
+                progress.advance(1);
+                Ok((models, reports))
+            })
+            .collect();
     progress.finish_stage();
     let mut models = Vec::new();
     let mut reports = Vec::new();

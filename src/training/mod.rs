@@ -74,7 +74,10 @@ pub fn train(
         .collect::<Result<_, _>>()?;
     progress.finish_stage();
     summary.clips = prepared.len();
-    summary.voiced_frames = prepared.iter().map(|p| p.voiced_faces.iter().filter(|&&v| v).count()).sum();
+    summary.voiced_frames = prepared
+        .iter()
+        .map(|p| p.voiced_faces.iter().filter(|&&v| v).count())
+        .sum();
     summary.face_frames = prepared.iter().map(|p| p.faces.len()).sum();
     if summary.voiced_frames < settings.face_states.max(settings.sequences) {
         return Err(TrainError::NotEnoughData(format!(
@@ -96,12 +99,25 @@ pub fn train(
     progress.finish_stage();
     let symbols: Vec<Vec<[u8; 5]>> = prepared
         .par_iter()
-        .map(|p| p.features.iter().map(|f| quantise_frame(&codebooks, f)).collect())
+        .map(|p| {
+            p.features
+                .iter()
+                .map(|f| quantise_frame(&codebooks, f))
+                .collect()
+        })
         .collect();
     let background = tables::background(&prepared, &symbols, &codebooks);
 
     let states = face_states::cluster(&prepared, settings);
-    let state_hmms = face_states::train_hmms(&prepared, &symbols, &states, &codebooks, &background, settings, progress)?;
+    let state_hmms = face_states::train_hmms(
+        &prepared,
+        &symbols,
+        &states,
+        &codebooks,
+        &background,
+        settings,
+        progress,
+    )?;
 
     let windows = sequences::collect_windows(&prepared);
     summary.windows = windows.len();
@@ -131,13 +147,18 @@ pub fn train(
     let (silence_shape, closed_lip_height) = prepare::silence_shape(&prepared);
     let units = tables::build(&state_hmms.0, &seq_hmms, settings.must_end_in_last);
     summary.hmm_reports = state_hmms.1.len() + seq_stats.reports;
-    summary.mean_iterations = (state_hmms.1.iter().map(|r| r.iterations as f64).sum::<f64>()
+    summary.mean_iterations = (state_hmms
+        .1
+        .iter()
+        .map(|r| r.iterations as f64)
+        .sum::<f64>()
         + seq_stats.iterations_sum)
         / summary.hmm_reports.max(1) as f64;
-    summary.state_log_likelihood = state_hmms.1.iter().map(|r| (r.initial_log_likelihood, r.final_log_likelihood)).fold(
-        (0.0, 0.0),
-        |a, b| (a.0 + b.0, a.1 + b.1),
-    );
+    summary.state_log_likelihood = state_hmms
+        .1
+        .iter()
+        .map(|r| (r.initial_log_likelihood, r.final_log_likelihood))
+        .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     summary.sequence_log_likelihood = seq_stats.log_likelihood;
     let model = Model {
         frontend: settings.frontend.clone(),
@@ -157,7 +178,9 @@ pub fn train(
             windows: summary.windows as u64,
         },
     };
-    model.validate().map_err(|e| TrainError::Settings(e.to_string()))?;
+    model
+        .validate()
+        .map_err(|e| TrainError::Settings(e.to_string()))?;
     summary.seconds = started.elapsed().as_secs_f64();
     Ok((model, summary))
 }
@@ -175,7 +198,10 @@ fn quantise_frame(codebooks: &[Codebook], f: &crate::features::FeatureFrame) -> 
 fn train_codebook(prepared: &[PreparedClip], g: usize, settings: &TrainSettings) -> Codebook {
     let dims = GROUP_DIMS[g];
     let a = GROUP_OFFSETS[g];
-    let total: usize = prepared.iter().map(|p| p.voiced_acoustic_frames().count()).sum();
+    let total: usize = prepared
+        .iter()
+        .map(|p| p.voiced_acoustic_frames().count())
+        .sum();
     let stride = total.div_ceil(settings.vq_max_samples.max(1)).max(1);
     let mut data = Vec::with_capacity((total / stride + 1) * dims);
     let mut i = 0usize;
@@ -197,5 +223,8 @@ fn train_codebook(prepared: &[PreparedClip], g: usize, settings: &TrainSettings)
             seed: settings.seed.wrapping_add(g as u64),
         },
     );
-    Codebook { dims, centroids: result.centroids }
+    Codebook {
+        dims,
+        centroids: result.centroids,
+    }
 }

@@ -59,8 +59,15 @@ fn mouth_centroid(s: &FaceShape) -> (f32, f32) {
 /// else the median mouth centroid: one translation per clip, so head position differences between
 /// clips vanish while the mouth still moves against a fixed point within a clip.
 pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedClip, TrainError> {
-    let analysis = features::analyse(&clip.audio.samples, clip.audio.sample_rate, &settings.frontend)
-        .map_err(|source| TrainError::Clip { clip: clip.info.id.clone(), source })?;
+    let analysis = features::analyse(
+        &clip.audio.samples,
+        clip.audio.sample_rate,
+        &settings.frontend,
+    )
+    .map_err(|source| TrainError::Clip {
+        clip: clip.info.id.clone(),
+        source,
+    })?;
     let acoustic_faces = analysis.features.len().div_ceil(FRAMES_PER_FACE);
     let faces_n = clip.faces.len().min(acoustic_faces);
     let mut feats = analysis.features;
@@ -71,8 +78,14 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
     voiced.resize(feats.len(), false);
     let found = |j: usize| clip.found.get(j).copied().unwrap_or(true) && clip.faces[j].is_finite();
     let anchor_source: Vec<(f32, f32)> = match &clip.nose_tip {
-        Some(nose) => (0..faces_n).filter(|&j| found(j)).filter_map(|j| nose.get(j).copied()).collect(),
-        None => (0..faces_n).filter(|&j| found(j)).map(|j| mouth_centroid(&clip.faces[j])).collect(),
+        Some(nose) => (0..faces_n)
+            .filter(|&j| found(j))
+            .filter_map(|j| nose.get(j).copied())
+            .collect(),
+        None => (0..faces_n)
+            .filter(|&j| found(j))
+            .map(|j| mouth_centroid(&clip.faces[j]))
+            .collect(),
     };
     let ax = median(anchor_source.iter().map(|p| p.0).collect()).unwrap_or(0.0);
     let ay = median(anchor_source.iter().map(|p| p.1).collect()).unwrap_or(0.0);
@@ -89,7 +102,14 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
     let silent_faces: Vec<bool> = (0..faces_n).map(|j| !voicing[j] && found(j)).collect();
     let nose = clip.nose_tip.as_ref().map(|_| (0.0, 0.0));
     feats.truncate(faces_n * FRAMES_PER_FACE);
-    Ok(PreparedClip { id: clip.info.id.clone(), features: feats, faces, voiced_faces, silent_faces, nose })
+    Ok(PreparedClip {
+        id: clip.info.id.clone(),
+        features: feats,
+        faces,
+        voiced_faces,
+        silent_faces,
+        nose,
+    })
 }
 
 /// The closed-mouth shape for silent frames and the lip height below which a mouth is closed.
@@ -100,18 +120,39 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
 pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
     let mut silent: Vec<&FaceShape> = prepared
         .iter()
-        .flat_map(|p| p.faces.iter().zip(&p.silent_faces).filter(|(_, &s)| s).map(|(f, _)| f))
+        .flat_map(|p| {
+            p.faces
+                .iter()
+                .zip(&p.silent_faces)
+                .filter(|(_, &s)| s)
+                .map(|(f, _)| f)
+        })
         .collect();
     let mut voiced_heights: Vec<f32> = prepared
         .iter()
-        .flat_map(|p| p.faces.iter().zip(&p.voiced_faces).filter(|(_, &v)| v).map(|(f, _)| f.lip_height()))
+        .flat_map(|p| {
+            p.faces
+                .iter()
+                .zip(&p.voiced_faces)
+                .filter(|(_, &v)| v)
+                .map(|(f, _)| f.lip_height())
+        })
         .collect();
     voiced_heights.sort_by(f32::total_cmp);
-    let closed = voiced_heights.get(voiced_heights.len() / 10).copied().unwrap_or(0.0);
+    let closed = voiced_heights
+        .get(voiced_heights.len() / 10)
+        .copied()
+        .unwrap_or(0.0);
     if silent.is_empty() {
         silent = prepared
             .iter()
-            .flat_map(|p| p.faces.iter().zip(&p.voiced_faces).filter(|(_, &v)| v).map(|(f, _)| f))
+            .flat_map(|p| {
+                p.faces
+                    .iter()
+                    .zip(&p.voiced_faces)
+                    .filter(|(_, &v)| v)
+                    .map(|(f, _)| f)
+            })
             .collect();
     }
     silent.sort_by(|a, b| a.lip_height().total_cmp(&b.lip_height()));

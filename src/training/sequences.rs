@@ -56,7 +56,10 @@ pub fn collect_windows(prepared: &[PreparedClip]) -> Vec<Window> {
         let n = p.voiced_faces.len();
         for j in 0..n.saturating_sub(SEQUENCE_LEN - 1) {
             if p.voiced_faces[j..j + SEQUENCE_LEN].iter().all(|&v| v) {
-                out.push(Window { clip: c as u32, start: j as u32 });
+                out.push(Window {
+                    clip: c as u32,
+                    start: j as u32,
+                });
             }
         }
     }
@@ -78,9 +81,17 @@ fn window_acoustics(prepared: &[PreparedClip], w: Window) -> &[[f32; FEATURE_DIM
 /// The distance is `face_weight * |dF|^2 / var_F + acoustic_weight * |dA|^2 / var_A`, where F are
 /// the five face shapes, A the twenty 27-D acoustic vectors, and var the total variance of each
 /// part over the sample, so the weights compare like with like.
-pub fn cluster(prepared: &[PreparedClip], windows: &[Window], settings: &TrainSettings, progress: &dyn Progress) -> Clustered {
+pub fn cluster(
+    prepared: &[PreparedClip],
+    windows: &[Window],
+    settings: &TrainSettings,
+    progress: &dyn Progress,
+) -> Clustered {
     progress.stage("sequence clustering", 1);
-    let stride = windows.len().div_ceil(settings.cluster_windows.max(1)).max(1);
+    let stride = windows
+        .len()
+        .div_ceil(settings.cluster_windows.max(1))
+        .max(1);
     let sample: Vec<Window> = windows.iter().step_by(stride).copied().collect();
     let face_dims = SEQUENCE_LEN * SHAPE_DIMS;
     let ac_dims = SEQUENCE_LEN * FRAMES_PER_FACE * FEATURE_DIMS;
@@ -136,7 +147,8 @@ pub fn cluster(prepared: &[PreparedClip], windows: &[Window], settings: &TrainSe
         .flatten()
         .map(|(i, _)| {
             let window = sample[i];
-            let faces: [FaceShape; SEQUENCE_LEN] = std::array::from_fn(|k| window_faces(prepared, window)[k]);
+            let faces: [FaceShape; SEQUENCE_LEN] =
+                std::array::from_fn(|k| window_faces(prepared, window)[k]);
             Representative { window, faces }
         })
         .collect();
@@ -166,7 +178,10 @@ pub fn train_hmms(
     progress.stage("sequence HMMs", clustered.representatives.len() as u64);
     let obs_of = |w: Window, start: usize, len: usize, g: usize| -> Vec<u8> {
         let a = (w.start as usize + start) * FRAMES_PER_FACE;
-        symbols[w.clip as usize][a..a + len * FRAMES_PER_FACE].iter().map(|o| o[g]).collect()
+        symbols[w.clip as usize][a..a + len * FRAMES_PER_FACE]
+            .iter()
+            .map(|o| o[g])
+            .collect()
     };
     type PerSequence = (Vec<Vec<DiscreteHmm>>, usize, usize, f64, (f64, f64));
     let results: Vec<Result<PerSequence, TrainError>> = clustered
@@ -179,8 +194,13 @@ pub fn train_hmms(
                 .map(|(i, &w)| (face_rms(window_faces(prepared, w), &rep.faces), i))
                 .collect();
             near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let within = near.iter().take_while(|(d, _)| *d <= settings.similarity_threshold).count();
-            let take = within.clamp(settings.min_windows, settings.max_windows).min(near.len());
+            let within = near
+                .iter()
+                .take_while(|(d, _)| *d <= settings.similarity_threshold)
+                .count();
+            let take = within
+                .clamp(settings.min_windows, settings.max_windows)
+                .min(near.len());
             let chosen: Vec<Window> = near[..take].iter().map(|&(_, i)| windows[i]).collect();
             let mut subs = Vec::with_capacity(SUBSEQUENCES);
             let (mut reports, mut iterations, mut ll) = (0usize, 0.0f64, (0.0f64, 0.0f64));
@@ -196,7 +216,8 @@ pub fn train_hmms(
                         settings.init_prior,
                         settings.must_end_in_last,
                     )?;
-                    let data: Vec<Vec<u8>> = chosen.iter().map(|&w| obs_of(w, start, len, g)).collect();
+                    let data: Vec<Vec<u8>> =
+                        chosen.iter().map(|&w| obs_of(w, start, len, g)).collect();
                     let refs: Vec<&[u8]> = data.iter().map(|d| d.as_slice()).collect();
                     let r = hmm::train(&mut m, &refs, &background[g], &settings.hmm)?;
                     reports += 1;
@@ -213,7 +234,10 @@ pub fn train_hmms(
         .collect();
     progress.finish_stage();
     let mut models = Vec::with_capacity(results.len());
-    let mut stats = SequenceStats { min_windows: usize::MAX, ..Default::default() };
+    let mut stats = SequenceStats {
+        min_windows: usize::MAX,
+        ..Default::default()
+    };
     let mut total_windows = 0usize;
     for r in results {
         let (subs, n, reports, iterations, ll) = r?;

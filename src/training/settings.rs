@@ -72,7 +72,11 @@ impl Default for TrainSettings {
 impl TrainSettings {
     pub(crate) fn check(&self) -> Result<(), TrainError> {
         let bad = |m: String| Err(TrainError::Settings(m));
-        if let Some(k) = self.codebook_sizes.iter().find(|&&k| !(2..=256).contains(&k)) {
+        if let Some(k) = self
+            .codebook_sizes
+            .iter()
+            .find(|&&k| !(2..=256).contains(&k))
+        {
             return bad(format!("codebook size {k} outside 2..=256"));
         }
         if self.face_states == 0 || self.face_states > u16::MAX as usize {
@@ -81,14 +85,19 @@ impl TrainSettings {
         if self.sequences == 0 || self.sequences > u16::MAX as usize {
             return bad(format!("sequences = {}", self.sequences));
         }
-        if !(self.face_weight >= 0.0 && self.acoustic_weight >= 0.0) || self.face_weight + self.acoustic_weight <= 0.0 {
+        if !(self.face_weight >= 0.0 && self.acoustic_weight >= 0.0)
+            || self.face_weight + self.acoustic_weight <= 0.0
+        {
             return bad("face_weight and acoustic_weight must be >= 0 and not both 0".into());
         }
         if !(1..=4).contains(&self.voiced_min) {
             return bad(format!("voiced_min = {} outside 1..=4", self.voiced_min));
         }
         if self.min_windows == 0 || self.max_windows < self.min_windows {
-            return bad(format!("min_windows = {}, max_windows = {}", self.min_windows, self.max_windows));
+            return bad(format!(
+                "min_windows = {}, max_windows = {}",
+                self.min_windows, self.max_windows
+            ));
         }
         Ok(())
     }

@@ -6,7 +6,11 @@ use crate::model::{GroupTable, UnitTables};
 use crate::quantise::Codebook;
 
 /// Overall symbol distribution per group over voiced frames (add-one smoothed).
-pub fn background(prepared: &[PreparedClip], symbols: &[Vec<[u8; 5]>], codebooks: &[Codebook]) -> Vec<Vec<f64>> {
+pub fn background(
+    prepared: &[PreparedClip],
+    symbols: &[Vec<[u8; 5]>],
+    codebooks: &[Codebook],
+) -> Vec<Vec<f64>> {
     codebooks
         .iter()
         .enumerate()
@@ -26,7 +30,11 @@ pub fn background(prepared: &[PreparedClip], symbols: &[Vec<[u8; 5]>], codebooks
 }
 
 /// Lays out the HMMs: units are the face states first, then 15 sub-sequences per sequence.
-pub fn build(states: &[Vec<DiscreteHmm>], sequences: &[Vec<Vec<DiscreteHmm>>], must_end_in_last: bool) -> UnitTables {
+pub fn build(
+    states: &[Vec<DiscreteHmm>],
+    sequences: &[Vec<Vec<DiscreteHmm>>],
+    must_end_in_last: bool,
+) -> UnitTables {
     let groups = states.first().map_or(0, |s| s.len());
     let all: Vec<&Vec<DiscreteHmm>> = states.iter().chain(sequences.iter().flatten()).collect();
     let tables = (0..groups)
@@ -47,5 +55,8 @@ pub fn build(states: &[Vec<DiscreteHmm>], sequences: &[Vec<Vec<DiscreteHmm>>], m
             t
         })
         .collect();
-    UnitTables { groups: tables, must_end_in_last }
+    UnitTables {
+        groups: tables,
+        must_end_in_last,
+    }
 }

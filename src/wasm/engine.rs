@@ -1,0 +1,313 @@
+//! The lip-sync engine for JavaScript: live synthesis in the AudioWorklet, offline synthesis in
+//! a Web Worker.
+//!
+//! Faces cross the boundary as flat `f32` records of [`FACE_STRIDE`] numbers:
+//! `[index, lip_height, lip_width, source, unit, position, log_prob, x48, y48, ..., x11, y11]`,
+//! where `source` is 0 (silence), 1 (sequence) or 2 (state), `unit` the sequence or state
+//! number (-1 for silence) and `position` the frame inside the sequence (-1 otherwise).
+
+use wasm_bindgen::prelude::*;
+
+use crate::audio::decode::decode_bytes;
+use crate::decoding::{
+    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceFrame, RealtimeSynth,
+    SearchKind, Source,
+};
+use crate::face::{FaceShape, SHAPE_DIMS};
+use crate::features::Normalisation;
+use crate::model::{from_bytes, Model};
+use crate::output;
+use crate::smoothing::SmoothingSettings;
+
+/// Numbers per face record.
+pub const FACE_STRIDE: usize = 7 + SHAPE_DIMS;
+/// Samples the live input buffer holds (32 render quanta).
+pub const LIVE_INPUT_CAPACITY: usize = 4096;
+/// Faces one `process` call can return: 4096 samples at 8 kHz are 512 ms, 13 faces.
+const LIVE_FACE_CAPACITY: usize = 32;
+
+fn js_err(e: impl std::fmt::Display) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+fn write_face(out: &mut [f32], f: &FaceFrame) {
+    let (source, unit, position) = match f.source {
+        Source::Silence => (0.0, -1.0, -1.0),
+        Source::Sequence { sequence, position } => (1.0, sequence as f32, position as f32),
+        Source::State { state } => (2.0, state as f32, -1.0),
+    };
+    out[0] = f.index as f32;
+    out[1] = f.shape.lip_height();
+    out[2] = f.shape.lip_width();
+    out[3] = source;
+    out[4] = unit;
+    out[5] = position;
+    out[6] = f.log_prob;
+    out[7..FACE_STRIDE].copy_from_slice(&f.shape.xy);
+}
+
+fn read_face(rec: &[f32]) -> FaceFrame {
+    let source = match rec[3] as i32 {
+        1 => Source::Sequence {
+            sequence: rec[4] as u16,
+            position: rec[5] as u8,
+        },
+        2 => Source::State {
+            state: rec[4] as u16,
+        },
+        _ => Source::Silence,
+    };
+    let mut shape = FaceShape::default();
+    shape.xy.copy_from_slice(&rec[7..FACE_STRIDE]);
+    FaceFrame {
+        index: rec[0] as u64,
+        shape,
+        source,
+        log_prob: rec[6],
+    }
+}
+
+fn flatten(frames: &[FaceFrame]) -> Vec<f32> {
+    let mut out = vec![0.0f32; frames.len() * FACE_STRIDE];
+    for (rec, f) in out.chunks_exact_mut(FACE_STRIDE).zip(frames) {
+        write_face(rec, f);
+    }
+    out
+}
+
+fn unflatten(flat: &[f32]) -> Vec<FaceFrame> {
+    flat.chunks_exact(FACE_STRIDE).map(read_face).collect()
+}
+
+/// Numbers per face record (see the module docs).
+#[wasm_bindgen(js_name = faceStride)]
+pub fn face_stride() -> usize {
+    FACE_STRIDE
+}
+
+/// Live lip sync: 128-sample quanta in, one face per 40 ms out. Nothing is allocated after
+/// construction, so wasm memory never grows and views of it stay valid.
+#[wasm_bindgen]
+pub struct LiveSynth {
+    synth: RealtimeSynth,
+    input: Vec<f32>,
+    faces: Vec<f32>,
+    face_count: usize,
+    dropped: u32,
+}
+
+#[wasm_bindgen]
+impl LiveSynth {
+    /// Parses `model_bytes` and prepares live synthesis at `sample_rate` Hz. With
+    /// `calibrate_seconds > 0` the first seconds of input calibrate the silence threshold and the
+    /// means (the paper); otherwise running means adapt continuously.
+    #[wasm_bindgen(constructor)]
+    pub fn new(
+        model_bytes: &[u8],
+        sample_rate: u32,
+        calibrate_seconds: f32,
+        smooth: bool,
+    ) -> Result<LiveSynth, JsError> {
+        let model = from_bytes(model_bytes).map_err(js_err)?;
+        Self::with_model(model, sample_rate, calibrate_seconds, smooth)
+    }
+
+    fn with_model(
+        model: Model,
+        sample_rate: u32,
+        calibrate_seconds: f32,
+        smooth: bool,
+    ) -> Result<LiveSynth, JsError> {
+        let norm = if calibrate_seconds > 0.0 {
+            Normalisation::Calibrate {
+                seconds: calibrate_seconds,
+            }
+        } else {
+            realtime::adaptive()
+        };
+        let smoothing = if smooth {
+            SmoothingSettings::default()
+        } else {
+            SmoothingSettings::off()
+        };
+        let synth = RealtimeSynth::new(model, sample_rate, norm, smoothing, 2).map_err(js_err)?;
+        Ok(LiveSynth {
+            synth,
+            input: vec![0.0; LIVE_INPUT_CAPACITY],
+            faces: vec![0.0; LIVE_FACE_CAPACITY * FACE_STRIDE],
+            face_count: 0,
+            dropped: 0,
+        })
+    }
+
+    /// Byte address of the input buffer ([`input_capacity`](Self::input_capacity) samples).
+    pub fn input_ptr(&mut self) -> *mut f32 {
+        self.input.as_mut_ptr()
+    }
+
+    /// Samples the input buffer holds.
+    pub fn input_capacity(&self) -> usize {
+        self.input.len()
+    }
+
+    /// Consumes the first `len` input samples; returns the number of faces completed, readable
+    /// at [`faces_ptr`](Self::faces_ptr). A `len` beyond the buffer is clamped and counted in
+    /// [`dropped`](Self::dropped), so the audio thread never sees an exception.
+    pub fn process(&mut self, len: usize) -> usize {
+        let len = if len > self.input.len() {
+            self.dropped = self.dropped.saturating_add(1);
+            self.input.len()
+        } else {
+            len
+        };
+        self.face_count = 0;
+        let faces = &mut self.faces;
+        let count = &mut self.face_count;
+        let dropped = &mut self.dropped;
+        self.synth.push(&self.input[..len], &mut |f: &FaceFrame| {
+            if *count < LIVE_FACE_CAPACITY {
+                write_face(
+                    &mut faces[*count * FACE_STRIDE..(*count + 1) * FACE_STRIDE],
+                    f,
+                );
+                *count += 1;
+            } else {
+                *dropped = dropped.saturating_add(1);
+            }
+        });
+        self.face_count
+    }
+
+    /// Byte address of the face records completed by the last `process` call.
+    pub fn faces_ptr(&self) -> *const f32 {
+        self.faces.as_ptr()
+    }
+
+    /// Calls that overflowed a buffer (input clamped or faces dropped); 0 in normal use.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
+    }
+
+    /// Calibration progress 0..1 (1 when adaptive or done).
+    pub fn calibration_progress(&self) -> f32 {
+        self.synth.calibration_progress()
+    }
+
+    /// Starts over: new calibration, no previous face.
+    pub fn reset(&mut self) {
+        self.synth.reset();
+    }
+}
+
+/// Offline synthesis of whole recordings with one parsed model (for the Web Worker).
+#[wasm_bindgen]
+pub struct Synthesizer {
+    model: Model,
+}
+
+fn decode_settings(search: &str) -> Result<DecodeSettings, JsError> {
+    match search {
+        "exact" => Ok(DecodeSettings::default()),
+        "paper" => Ok(DecodeSettings {
+            search: SearchKind::Paper,
+            ..DecodeSettings::default()
+        }),
+        other => Err(JsError::new(&format!(
+            "unknown search '{other}' (expected 'exact', 'paper' or 'realtime')"
+        ))),
+    }
+}
+
+#[wasm_bindgen]
+impl Synthesizer {
+    /// Parses a model file; errors say what is wrong (not a model, newer version, corrupted...).
+    #[wasm_bindgen(constructor)]
+    pub fn new(model_bytes: &[u8]) -> Result<Synthesizer, JsError> {
+        Ok(Synthesizer {
+            model: from_bytes(model_bytes).map_err(js_err)?,
+        })
+    }
+
+    /// Face records for mono `samples` at `sample_rate`. `mode` is `exact`, `paper` (offline
+    /// searches) or `realtime` (the live decoder with adaptive means, run over the file).
+    /// `progress`, if given, is called with the fraction done.
+    pub fn synthesize(
+        &self,
+        samples: &[f32],
+        sample_rate: u32,
+        mode: &str,
+        smooth: bool,
+        progress: Option<js_sys::Function>,
+    ) -> Result<Vec<f32>, JsError> {
+        let smoothing = if smooth {
+            SmoothingSettings::default()
+        } else {
+            SmoothingSettings::off()
+        };
+        let frames = if mode == "realtime" {
+            run_realtime(
+                &self.model,
+                samples,
+                sample_rate,
+                realtime::adaptive(),
+                smoothing,
+                2,
+            )
+            .map_err(js_err)?
+        } else {
+            let decode = decode_settings(mode)?;
+            let mut report = |fraction: f32| {
+                if let Some(f) = &progress {
+                    let _ = f.call1(&JsValue::NULL, &JsValue::from_f64(fraction as f64));
+                }
+            };
+            synthesize_with_progress(
+                &self.model,
+                samples,
+                sample_rate,
+                &decode,
+                &smoothing,
+                &mut report,
+            )
+            .map_err(js_err)?
+            .frames
+        };
+        Ok(flatten(&frames))
+    }
+
+    /// Decodes a WAV file with the same decoder as the command line, then synthesises it, so the
+    /// track equals `lipsync synth` on the same file.
+    pub fn synthesize_wav(
+        &self,
+        wav_bytes: &[u8],
+        mode: &str,
+        smooth: bool,
+        progress: Option<js_sys::Function>,
+    ) -> Result<Vec<f32>, JsError> {
+        let audio = decode_bytes(wav_bytes, Some("wav")).map_err(js_err)?;
+        self.synthesize(&audio.samples, audio.sample_rate, mode, smooth, progress)
+    }
+
+    /// The face records as CSV, with the command line's columns and formatting.
+    pub fn to_csv(&self, faces: &[f32]) -> String {
+        output::to_csv(&unflatten(faces))
+    }
+
+    /// The closed-mouth shape used for silence (54 coordinates).
+    pub fn silence_shape(&self) -> Vec<f32> {
+        self.model.silence_shape.xy.to_vec()
+    }
+
+    /// Lip height at or below which the model counts a mouth as closed.
+    pub fn closed_lip_height(&self) -> f32 {
+        self.model.layout.closed_lip_height
+    }
+
+    /// Number of face states and sequences, as `[states, sequences]`.
+    pub fn sizes(&self) -> Vec<u32> {
+        vec![
+            self.model.states.len() as u32,
+            self.model.sequences.len() as u32,
+        ]
+    }
+}
