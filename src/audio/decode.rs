@@ -1,8 +1,10 @@
 //! Decoding audio files (WAV, MP3, OGG Vorbis, FLAC) to mono f32 samples.
 //!
-//! WAV goes through `hound` first (integer PCM of 8 to 32 bits and 32-bit float), because it is
-//! fast and strict about the header. Anything `hound` declines (64-bit float, odd headers) and
-//! every other container goes through `symphonia`.
+//! WAV (integer PCM of 8 to 32 bits, 32-bit float, also in WAVE_FORMAT_EXTENSIBLE) is the fast
+//! path: `hound` checks the header strictly and the samples are converted straight from the data
+//! chunk. Anything `hound` declines (64-bit float, A-law, odd headers) and every other container
+//! (MP3, OGG Vorbis, FLAC) goes through `symphonia`. Streamed WAVs whose header gives the data
+//! length as 0 or 0xFFFFFFFF are read to the end of the file.
 //!
 //! Policy decisions:
 //! - A file whose header declares more audio than it holds is an error
@@ -114,15 +116,18 @@ pub fn decode_bytes(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio,
         return Err(AudioError::Empty);
     }
     if is_riff_wave(bytes) {
-        if let Some(fmt) = wav_fmt_fields(bytes) {
-            if fmt.channels == 0 {
-                return Err(AudioError::ZeroChannels);
-            }
-            if fmt.sample_rate == 0 {
-                return Err(AudioError::ZeroSampleRate);
+        let patched;
+        let mut bytes = bytes;
+        let mut layout = wav_layout(bytes);
+        if let Some(found) = &layout {
+            check_wav_layout(found, bytes.len())?;
+            if found.length_unknown() {
+                patched = with_data_length(bytes, found);
+                bytes = &patched;
+                layout = wav_layout(bytes);
             }
         }
-        return match decode_wav_hound(bytes) {
+        return match decode_wav_hound(bytes, layout.as_ref()) {
             Ok(audio) => Ok(audio),
             Err(HoundFailure::Final(e)) => Err(e),
             // hound is strict; symphonia reads some headers and codecs it refuses.
@@ -140,30 +145,91 @@ fn is_riff_wave(bytes: &[u8]) -> bool {
     bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WAVE"
 }
 
-struct WavFmt {
+/// What the RIFF chunks of a WAV declare, read without trusting any of it.
+struct WavLayout {
     channels: u16,
     sample_rate: u32,
+    block_align: u16,
+    /// Offset of the first data byte and the data length the header declares, if there is a
+    /// `data` chunk.
+    data: Option<(usize, u32)>,
 }
 
-/// Finds the `fmt ` chunk, so that zero channels and a zero rate get their own error instead
-/// of hound's generic header message.
-fn wav_fmt_fields(bytes: &[u8]) -> Option<WavFmt> {
+impl WavLayout {
+    /// Writers that stream to a pipe cannot seek back, and leave the length 0 or 0xFFFFFFFF.
+    fn length_unknown(&self) -> bool {
+        matches!(self.data, Some((_, 0)) | Some((_, u32::MAX)))
+    }
+}
+
+/// Walks the RIFF chunks up to `data`, so that broken headers get their own error instead of
+/// hound's generic message, and a lying length is caught before anything is allocated.
+fn wav_layout(bytes: &[u8]) -> Option<WavLayout> {
     let mut pos = 12usize;
+    let mut layout: Option<WavLayout> = None;
     while pos.checked_add(8)? <= bytes.len() {
         let id = &bytes[pos..pos + 4];
-        let size = u32::from_le_bytes(bytes[pos + 4..pos + 8].try_into().ok()?) as usize;
+        let size = u32::from_le_bytes(bytes[pos + 4..pos + 8].try_into().ok()?);
         let body = pos + 8;
         if id == b"fmt " {
-            let field = bytes.get(body..body.checked_add(8)?)?;
-            return Some(WavFmt {
+            let field = bytes.get(body..body.checked_add(14)?)?;
+            layout = Some(WavLayout {
                 channels: u16::from_le_bytes([field[2], field[3]]),
                 sample_rate: u32::from_le_bytes([field[4], field[5], field[6], field[7]]),
+                block_align: u16::from_le_bytes([field[12], field[13]]),
+                data: None,
             });
+        } else if id == b"data" {
+            let mut found = layout?;
+            found.data = Some((body, size));
+            return Some(found);
         }
         // Chunks are padded to an even size.
-        pos = body.checked_add(size)?.checked_add(size & 1)?;
+        pos = body
+            .checked_add(size as usize)?
+            .checked_add(size as usize & 1)?;
     }
-    None
+    layout
+}
+
+fn check_wav_layout(layout: &WavLayout, file_len: usize) -> Result<(), AudioError> {
+    if layout.channels == 0 {
+        return Err(AudioError::ZeroChannels);
+    }
+    if layout.sample_rate == 0 {
+        return Err(AudioError::ZeroSampleRate);
+    }
+    let (Some((offset, declared)), false, true) =
+        (layout.data, layout.length_unknown(), layout.block_align > 0)
+    else {
+        return Ok(());
+    };
+    let block = u64::from(layout.block_align);
+    let declared_frames = u64::from(declared) / block;
+    check_length(declared_frames, layout.sample_rate)?;
+    let available = file_len.saturating_sub(offset) as u64;
+    if available < u64::from(declared) {
+        return Err(AudioError::Truncated {
+            declared_frames,
+            readable_frames: available / block,
+        });
+    }
+    Ok(())
+}
+
+/// A copy of the file whose data chunk length is what the file actually holds.
+fn with_data_length(bytes: &[u8], layout: &WavLayout) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    if let Some((offset, _)) = layout.data {
+        let block = usize::from(layout.block_align.max(1));
+        let len = (bytes.len().saturating_sub(offset) / block * block).min(u32::MAX as usize - 64);
+        out.truncate(offset + len);
+        let len32 = len as u32;
+        out[offset - 4..offset].copy_from_slice(&len32.to_le_bytes());
+        let riff = (out.len() - 8).min(u32::MAX as usize) as u32;
+        out[4..8].copy_from_slice(&riff.to_le_bytes());
+    }
+    out
 }
 
 enum HoundFailure {
@@ -173,8 +239,11 @@ enum HoundFailure {
     Final(AudioError),
 }
 
-fn decode_wav_hound(bytes: &[u8]) -> Result<Audio, HoundFailure> {
-    let mut reader = match hound::WavReader::new(Cursor::new(bytes)) {
+/// hound validates the header (format tag, sizes, bit depths); the samples are then converted
+/// in one pass over the data chunk, because hound's per-sample reader costs about 50 ns a
+/// sample and, for padded containers, reads the valid bits from the wrong end.
+fn decode_wav_hound(bytes: &[u8], layout: Option<&WavLayout>) -> Result<Audio, HoundFailure> {
+    let reader = match hound::WavReader::new(Cursor::new(bytes)) {
         Ok(r) => r,
         Err(hound::Error::Unsupported) => {
             return Err(HoundFailure::Declined(
@@ -184,56 +253,93 @@ fn decode_wav_hound(bytes: &[u8]) -> Result<Audio, HoundFailure> {
         Err(e) => return Err(HoundFailure::Declined(e.to_string())),
     };
     let spec = reader.spec();
-    let channels = usize::from(spec.channels);
-    let declared_frames = u64::from(reader.duration());
-    check_length(declared_frames, spec.sample_rate).map_err(HoundFailure::Final)?;
-    // Never trust the header for the allocation: the file size bounds what can be read.
-    let bytes_per_frame = (usize::from(spec.bits_per_sample).div_ceil(8) * channels).max(1);
-    let capacity = (declared_frames as usize).min(bytes.len() / bytes_per_frame);
-    let mut mixer = Mixer::new(channels, capacity);
-
-    match spec.sample_format {
-        hound::SampleFormat::Float => {
-            if spec.bits_per_sample != 32 {
-                return Err(HoundFailure::Declined(format!(
-                    "{}-bit float WAV",
-                    spec.bits_per_sample
-                )));
-            }
-            for sample in reader.samples::<f32>() {
-                let value = sample.map_err(|e| hound_read_error(e, declared_frames, &mixer))?;
-                mixer.push(value).map_err(HoundFailure::Final)?;
-            }
-        }
-        hound::SampleFormat::Int => {
-            let bits = u32::from(spec.bits_per_sample);
-            if !(8..=32).contains(&bits) {
-                return Err(HoundFailure::Declined(format!("{bits}-bit integer WAV")));
-            }
-            let scale = 1.0 / (1u64 << (bits - 1)) as f64;
-            for sample in reader.samples::<i32>() {
-                let value = sample.map_err(|e| hound_read_error(e, declared_frames, &mixer))?;
-                mixer
-                    .push((f64::from(value) * scale) as f32)
-                    .map_err(HoundFailure::Final)?;
-            }
-        }
-    }
+    check_length(u64::from(reader.duration()), spec.sample_rate).map_err(HoundFailure::Final)?;
+    let Some(layout) = layout else {
+        return Err(HoundFailure::Declined(
+            "no data chunk after the fmt chunk".into(),
+        ));
+    };
+    let format = PackedFormat::of(layout, spec).ok_or_else(|| {
+        HoundFailure::Declined(format!(
+            "{}-bit {:?} samples in {}-byte frames",
+            spec.bits_per_sample, spec.sample_format, layout.block_align
+        ))
+    })?;
+    let (offset, len) = layout.data.unwrap_or((0, 0));
+    // check_wav_layout has made sure the declared data is present.
+    let data = bytes
+        .get(offset..offset.saturating_add(len as usize))
+        .ok_or(HoundFailure::Final(AudioError::Malformed(
+            "data chunk outside the file".into(),
+        )))?;
     Ok(Audio {
-        samples: mixer.finish(),
+        samples: format.convert(data).map_err(HoundFailure::Final)?,
         sample_rate: spec.sample_rate,
     })
 }
 
-fn hound_read_error(e: hound::Error, declared_frames: u64, mixer: &Mixer) -> HoundFailure {
-    match e {
-        hound::Error::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
-            HoundFailure::Final(AudioError::Truncated {
-                declared_frames,
-                readable_frames: mixer.frames(),
-            })
+/// How samples sit in the data chunk: little-endian, `container` bytes each, interleaved.
+struct PackedFormat {
+    channels: usize,
+    container: usize,
+    float: bool,
+}
+
+impl PackedFormat {
+    fn of(layout: &WavLayout, spec: hound::WavSpec) -> Option<Self> {
+        let channels = usize::from(spec.channels);
+        if channels == 0 || usize::from(layout.block_align) % channels != 0 {
+            return None;
         }
-        other => HoundFailure::Final(AudioError::Malformed(other.to_string())),
+        let container = usize::from(layout.block_align) / channels;
+        let float = spec.sample_format == hound::SampleFormat::Float;
+        let supported = if float {
+            container == 4 && spec.bits_per_sample == 32
+        } else {
+            (1..=4).contains(&container) && usize::from(spec.bits_per_sample) <= 8 * container
+        };
+        supported.then_some(Self {
+            channels,
+            container,
+            float,
+        })
+    }
+
+    /// One sample as f32. Integer samples narrower than their container are left-justified
+    /// (the WAVE_FORMAT_EXTENSIBLE rule), so the container is read as a whole and scaled by its
+    /// own width; 8-bit samples are unsigned with 128 as zero.
+    fn sample(&self, b: &[u8]) -> f32 {
+        match (self.float, self.container) {
+            (true, _) => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+            (false, 1) => (f32::from(b[0]) - 128.0) * (1.0 / 128.0),
+            (false, 2) => f32::from(i16::from_le_bytes([b[0], b[1]])) * (1.0 / 32_768.0),
+            (false, 3) => {
+                (i32::from_le_bytes([0, b[0], b[1], b[2]]) >> 8) as f32 * (1.0 / 8_388_608.0)
+            }
+            (false, _) => {
+                (f64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]])) / 2_147_483_648.0) as f32
+            }
+        }
+    }
+
+    fn convert(&self, data: &[u8]) -> Result<Vec<f32>, AudioError> {
+        let frame_bytes = self.container * self.channels;
+        let mut out = Vec::with_capacity(data.len() / frame_bytes);
+        for (frame, bytes) in data.chunks_exact(frame_bytes).enumerate() {
+            let mut sum = 0.0f64;
+            for (channel, raw) in bytes.chunks_exact(self.container).enumerate() {
+                let v = self.sample(raw);
+                if !v.is_finite() {
+                    return Err(AudioError::NonFinite {
+                        frame: frame as u64,
+                        channel: channel as u16,
+                    });
+                }
+                sum += f64::from(v);
+            }
+            out.push((sum / self.channels as f64) as f32);
+        }
+        Ok(out)
     }
 }
 

@@ -12,6 +12,9 @@ const MOUTH_WIDTH_RANGE: (f32, f32) = (0.15, 2.5);
 
 /// A face track as read, with the problems found in it.
 pub(crate) struct ParsedTrack {
+    /// False when the header was unusable, so no rows were read and the frame count means
+    /// nothing.
+    pub header_ok: bool,
     pub faces: Vec<FaceShape>,
     pub found: Vec<bool>,
     pub nose_tip: Option<Vec<(f32, f32)>>,
@@ -111,6 +114,7 @@ pub(crate) fn parse_track(file: &Path, bytes: &[u8]) -> ParsedTrack {
         Err(e) => {
             log.add(Some(1), format!("unreadable header: {e}"));
             return ParsedTrack {
+                header_ok: false,
                 faces,
                 found,
                 nose_tip: None,
@@ -120,6 +124,7 @@ pub(crate) fn parse_track(file: &Path, bytes: &[u8]) -> ParsedTrack {
     };
     let Some(cols) = find_columns(&header, &mut log) else {
         return ParsedTrack {
+            header_ok: false,
             faces,
             found,
             nose_tip: None,
@@ -202,6 +207,7 @@ pub(crate) fn parse_track(file: &Path, bytes: &[u8]) -> ParsedTrack {
         check_unit(&faces, &mut log);
     }
     ParsedTrack {
+        header_ok: true,
         faces,
         found,
         nose_tip: cols.nose_tip.map(|_| nose),

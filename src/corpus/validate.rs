@@ -51,7 +51,7 @@ fn check_clip(dir: &Path, index_path: &Path, info: &ClipInfo, line: u64) -> Clip
         Ok(bytes) => {
             let track = parse_track(&track_path, &bytes);
             problems.extend(track.problems);
-            Some(track.faces.len())
+            track.header_ok.then_some(track.faces.len())
         }
         Err(e) => {
             problems.push(Problem::new(&track_path, None, error_message(&e)));
