@@ -4,7 +4,7 @@ Usage: tools/import_grid/run.sh [--src ../shared/data/grid_s1] [--out corpora/gr
                                 [--png docs/grid-clip.png [--png-clip s1_bbaf2n]]
 
 Reads <src>/index.csv and <src>/clips/<id>.{csv,wav,align}; writes <out>/index.csv,
-<out>/<id>.{wav,csv} and <out>/report/{sync.csv,excluded.csv,import.json}. Re-running rebuilds
+<out>/<id>.{wav,csv} and <out>/report/{sync.csv,excluded.csv,import.json,sync_model.npz}. Re-running rebuilds
 the same corpus (stale clip files are removed). See docs/corpus-format.md.
 """
 
@@ -136,6 +136,9 @@ def main(argv=None):
     write_index(os.path.join(args.out, "index.csv"), index_rows)
     stale = remove_stale_clips(args.out, {c["id"] for c in kept})
 
+    # A predictor fitted on every clip, for checking clips imported later (import_video).
+    sync_check.save_model(os.path.join(args.out, "report", "sync_model.npz"),
+                          sync_check.fit_model(clips))
     sync_check.write_report(
         os.path.join(args.out, "report", "sync.csv"), predictor, results,
         extra={cid: {"provided_probe_lag": lag} for cid, lag in provided_lag.items()})

@@ -16,8 +16,10 @@ by ridge regression. The regression is cross-fitted: clips are split into 5 fold
 position in the list and each clip is predicted by a model that never saw it, so a clip cannot
 pull its own lag towards 0. The regression is fitted at lag 0 over all training clips, so it
 learns the corpus-wide timing relation; the per-clip lag measures a clip's departure from it.
-With fewer clips, the predictor is the frame log energy alone ("energy"), which is cruder: the
-mouth opens ahead of the sound, so its lags lean negative.
+A model fitted on a whole corpus can be saved (the GRID importer writes report/sync_model.npz)
+and applied to clips imported later ("ridge-model"). With fewer clips and no model, the
+predictor is the frame log energy alone ("energy"): the mouth moves ahead of and apart from the
+sound, so its lags are indicative only and no clip is excluded by them.
 
 Run on a corpus directory: tools/sync_check/run.sh CORPUS_DIR [--report FILE]
 """
@@ -111,15 +113,23 @@ def best_lag(correlations):
     return max(LAGS, key=lambda lag: (round(correlations[lag], 12), -abs(lag)))
 
 
-def check_clips(clips):
-    """clips: list of dicts with 'id', 'samples', 'rate', 'opening' (lip height per frame).
+def clip_features(clip):
+    """Context-stacked features of a clip dict ('samples', 'rate', 'opening')."""
+    return _with_context(face_frame_features(clip["samples"], clip["rate"], len(clip["opening"])))
 
-    Returns (predictor name, list of result dicts with 'id', 'lag', 'r_best', 'r_zero', 'r')."""
-    feats = [
-        _with_context(face_frame_features(c["samples"], c["rate"], len(c["opening"])))
-        for c in clips
-    ]
-    if len(clips) >= MIN_CLIPS_FOR_RIDGE:
+
+def check_clips(clips, model=None):
+    """clips: list of dicts with 'id', 'samples', 'rate', 'opening' (lip height per frame).
+    model: a ridge model from fit_model/load_model, used for every clip instead of fitting one.
+
+    Returns (predictor name, list of result dicts with 'id', 'lag', 'r_best', 'r_zero', 'r').
+    The predictor is "ridge-model", "ridge" (cross-fitted) or "energy" (too few clips; its
+    lags are indicative only, see is_reliable)."""
+    feats = [clip_features(c) for c in clips]
+    if model is not None:
+        predictor = "ridge-model"
+        predictions = [_predict(model, f) for f in feats]
+    elif len(clips) >= MIN_CLIPS_FOR_RIDGE:
         predictor = "ridge"
         predictions = _cross_fitted_ridge(feats, [c["opening"] for c in clips])
     else:
@@ -134,23 +144,51 @@ def check_clips(clips):
     return predictor, results
 
 
+def is_reliable(predictor):
+    """Whether lags from this predictor are good enough to exclude clips by."""
+    return predictor != "energy"
+
+
+def _fit(feats, openings):
+    x = np.concatenate(feats)
+    y = np.concatenate([np.asarray(o, dtype=np.float64) - np.mean(o) for o in openings])
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-9
+    xs = (x - mean) / std
+    gram = xs.T @ xs + RIDGE_LAMBDA * np.eye(xs.shape[1])
+    return {"mean": mean, "std": std, "weights": np.linalg.solve(gram, xs.T @ y)}
+
+
+def _predict(model, feats):
+    return ((feats - model["mean"]) / model["std"]) @ model["weights"]
+
+
+def fit_model(clips):
+    """A ridge model fitted on all clips, for checking clips imported later (save_model)."""
+    return _fit([clip_features(c) for c in clips], [c["opening"] for c in clips])
+
+
+def save_model(path, model):
+    np.savez(path, n_mels=N_MELS, context=CONTEXT, **model)
+
+
+def load_model(path):
+    data = np.load(path)
+    if int(data["n_mels"]) != N_MELS or int(data["context"]) != CONTEXT:
+        raise ValueError(f"{path}: sync model made with other feature settings")
+    return {k: data[k] for k in ("mean", "std", "weights")}
+
+
 def _cross_fitted_ridge(feats, openings):
     folds = [i % FOLDS for i in range(len(feats))]
-    targets = [np.asarray(o, dtype=np.float64) - np.mean(o) for o in openings]
     predictions = [None] * len(feats)
     for fold in range(FOLDS):
         train = [i for i in range(len(feats)) if folds[i] != fold]
         test = [i for i in range(len(feats)) if folds[i] == fold]
         if not test:
             continue
-        x = np.concatenate([feats[i] for i in train])
-        y = np.concatenate([targets[i] for i in train])
-        mean, std = x.mean(axis=0), x.std(axis=0) + 1e-9
-        xs = (x - mean) / std
-        gram = xs.T @ xs + RIDGE_LAMBDA * np.eye(xs.shape[1])
-        weights = np.linalg.solve(gram, xs.T @ y)
+        model = _fit([feats[i] for i in train], [openings[i] for i in train])
         for i in test:
-            predictions[i] = ((feats[i] - mean) / std) @ weights
+            predictions[i] = _predict(model, feats[i])
     return predictions
 
 
@@ -204,10 +242,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("corpus", help="corpus directory (with index.csv)")
     ap.add_argument("--report", help="write per-clip results to this CSV")
+    ap.add_argument("--model", help="ridge model saved by an importer (report/sync_model.npz)")
     args = ap.parse_args(argv)
     clips = _load_corpus_clips(args.corpus)
     print(f"sync check: {len(clips)} clips from {args.corpus}", file=sys.stderr)
-    predictor, results = check_clips(clips)
+    predictor, results = check_clips(clips, load_model(args.model) if args.model else None)
     _, lines = summarise(results)
     print(f"predictor: {predictor}")
     for line in lines:
