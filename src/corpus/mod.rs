@@ -147,7 +147,8 @@ pub struct Problem {
 }
 
 impl Problem {
-    pub(crate) fn new(file: impl Into<PathBuf>, line: Option<u64>, message: String) -> Self {
+    /// A problem in `file`, at `line` if it has one.
+    pub fn new(file: impl Into<PathBuf>, line: Option<u64>, message: String) -> Self {
         Self {
             file: file.into(),
             line,
