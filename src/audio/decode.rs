@@ -363,6 +363,7 @@ fn check_length(frames: u64, sample_rate: u32) -> Result<(), AudioError> {
 }
 
 /// Averages interleaved channels into mono, checking each sample is finite.
+#[cfg(not(target_arch = "wasm32"))]
 struct Mixer {
     channels: usize,
     channel: usize,
@@ -370,6 +371,7 @@ struct Mixer {
     out: Vec<f32>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Mixer {
     fn new(channels: usize, capacity_frames: usize) -> Self {
         Self {
