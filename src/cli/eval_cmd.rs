@@ -28,6 +28,12 @@ pub struct EvalArgs {
     /// Skip the baselines.
     #[arg(long)]
     no_baselines: bool,
+    /// Soft output temperature (0 = the paper's hard decision).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
+    soft: f32,
+    /// Offline smoothing weights as `silence_voice,state_state,state_sequence,different_sequences`.
+    #[arg(long)]
+    smoothing: Option<String>,
     /// Print every clip's scores.
     #[arg(long)]
     per_clip: bool,
@@ -66,8 +72,30 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let settings = EvalSettings {
         realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
         skip_baselines: args.no_baselines,
+        soft_temperature: super::synth_cmd::soft(args.soft),
         ..EvalSettings::default()
     };
+    let mut settings = settings;
+    if let Some(text) = &args.smoothing {
+        let w: Vec<f32> = text
+            .split(',')
+            .filter_map(|v| v.trim().parse().ok())
+            .collect();
+        if w.len() != 4 {
+            return Err(CliError::Message(format!(
+                "--smoothing needs 4 comma-separated numbers, got '{text}'"
+            )));
+        }
+        let s = crate::smoothing::SmoothingSettings {
+            silence_voice: w[0],
+            state_state: w[1],
+            state_sequence: w[2],
+            different_sequences: w[3],
+            protect_closed: true,
+        };
+        settings.smoothing = s.clone();
+        settings.realtime_smoothing = s;
+    }
     let started = std::time::Instant::now();
     let report =
         evaluate(&model, &train, &test, &settings).map_err(|e| CliError::Message(e.to_string()))?;

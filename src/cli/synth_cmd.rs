@@ -2,7 +2,9 @@
 
 use super::{read_model, CliError};
 use crate::audio::decode::decode_file;
-use crate::decoding::{run_realtime, synthesize, DecodeSettings, FaceFrame, SearchKind};
+use crate::decoding::{
+    run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
+};
 use crate::features::Normalisation;
 use crate::output::{mouth_cues, to_csv, to_json, to_rhubarb_json, to_rhubarb_tsv, ShapeStats};
 use crate::smoothing::SmoothingSettings;
@@ -42,6 +44,10 @@ pub struct SynthArgs {
     /// Real time: calibrate on the first SECONDS of input (the paper); default adaptive means.
     #[arg(long, value_name = "SECONDS")]
     calibrate: Option<f32>,
+    /// Output the posterior-weighted mean of each line's candidates at this temperature (nats per
+    /// acoustic frame) instead of the winner's shape; 0 gives the paper's hard decision.
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
+    soft: f32,
     /// Turn smoothing off.
     #[arg(long)]
     no_smooth: bool,
@@ -51,6 +57,11 @@ pub struct SynthArgs {
     /// Output format.
     #[arg(long, value_enum)]
     format: Option<Format>,
+}
+
+/// `Some(t)` for a positive temperature, `None` (the paper's hard decision) otherwise.
+pub(crate) fn soft(t: f32) -> Option<f32> {
+    (t > 0.0).then_some(t)
 }
 
 /// Offline or real-time synthesis of a whole file, as the CLI and the tests run it.
@@ -72,8 +83,11 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             &audio.samples,
             audio.sample_rate,
             norm,
-            smoothing,
-            2,
+            RealtimeOptions {
+                smoothing,
+                voiced_min: 2,
+                soft_temperature: soft(args.soft),
+            },
         )
         .map_err(|e| CliError::at(&args.input, e))
     } else {
@@ -83,6 +97,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             } else {
                 SearchKind::Exact
             },
+            soft_temperature: soft(args.soft),
             ..DecodeSettings::default()
         };
         let track = synthesize(

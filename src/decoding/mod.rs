@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 pub use offline::{synthesize, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
-pub use realtime::{run_realtime, RealtimeDecoder, RealtimeSynth};
+pub use realtime::{run_realtime, RealtimeDecoder, RealtimeOptions, RealtimeSynth};
 
 /// Which model produced a face frame (the symbols of the paper's Figure 3B).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -95,6 +95,9 @@ pub struct DecodeSettings {
     pub state_lines: StateLines,
     /// A face frame is voiced when at least this many of its 4 acoustic frames are.
     pub voiced_min: usize,
+    /// Beyond the paper: output the posterior-weighted mean shape of a line's candidates with
+    /// this temperature (nats per acoustic frame) instead of the winner's shape. `None` = paper.
+    pub soft_temperature: Option<f32>,
 }
 
 impl Default for DecodeSettings {
@@ -106,6 +109,7 @@ impl Default for DecodeSettings {
             search: SearchKind::Exact,
             state_lines: StateLines::Held,
             voiced_min: 2,
+            soft_temperature: None,
         }
     }
 }
@@ -119,6 +123,9 @@ impl DecodeSettings {
         }
     }
 }
+
+/// Soft-output temperature used by the command line and the web app unless told otherwise.
+pub const DEFAULT_SOFT_TEMPERATURE: f32 = 0.0;
 
 /// Acoustic frames per face frame (10 ms frames, 40 ms faces).
 pub const FRAMES_PER_FACE: usize = 4;

@@ -1,6 +1,6 @@
 //! Offline synthesis of a whole recording.
 
-use super::process_path::Prev;
+use super::process_path::{soft_shapes, Prev};
 use super::search::search_segment;
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::FaceShape;
@@ -86,8 +86,16 @@ pub fn decode_symbols(
             j += 1;
         }
         let obs = &symbols[start * FRAMES_PER_FACE..j * FRAMES_PER_FACE];
+        let mut prev = Prev::Silent;
         for line in search_segment(model, settings, obs, Prev::Silent) {
             let per_frame = line.choice.score / line.len as f32;
+            let mut soft = [FaceShape::default(); crate::model::SEQUENCE_LEN];
+            if let Some(t) = settings.soft_temperature {
+                let a = line.start * FRAMES_PER_FACE;
+                let window = &obs[a..a + line.len * FRAMES_PER_FACE];
+                soft_shapes(model, settings, prev, window, line.len, t, &mut soft);
+            }
+            prev = line.choice.next;
             for k in 0..line.len {
                 let (shape, source) = match line.choice.next {
                     Prev::Sequence { seq, end } => {
@@ -104,7 +112,11 @@ pub fn decode_symbols(
                     Prev::Silent => (model.silence_shape, Source::Silence),
                 };
                 let f = &mut frames[start + line.start + k];
-                f.shape = shape;
+                f.shape = if settings.soft_temperature.is_some() {
+                    soft[k]
+                } else {
+                    shape
+                };
                 f.source = source;
                 f.log_prob = per_frame;
             }

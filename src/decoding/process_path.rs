@@ -117,3 +117,89 @@ pub fn decide(
         score: state_p,
     }
 }
+
+/// Beyond the paper: the posterior-weighted mean of every candidate ProcessPath considered for a
+/// line, instead of the single winner's shapes.
+///
+/// Candidates are the face states (held for the line), the sub-sequence `1..L` of every sequence
+/// and, when allowed, the continuation of the previous sequence. Each gets the weight
+/// `exp((score - best) / (temperature * 4L))`, so `temperature` is in nats per acoustic frame:
+/// near 0 it reproduces the hard decision, larger values average more. Writes `len` shapes into
+/// `out` and allocates nothing.
+pub fn soft_shapes(
+    model: &Model,
+    settings: &DecodeSettings,
+    prev: Prev,
+    obs: &[[u8; 5]],
+    len: usize,
+    temperature: f32,
+    out: &mut [crate::face::FaceShape],
+) {
+    let scale = 1.0 / (temperature.max(1e-6) * (FRAMES_PER_FACE * len) as f32);
+    let states_allowed = len == 1 || settings.state_lines == StateLines::Held;
+    let continuation = match prev {
+        Prev::Sequence { seq, end } if end as usize + len <= SEQUENCE_LEN => {
+            Some((seq as usize, end as usize))
+        }
+        _ => None,
+    };
+    for o in out[..len].iter_mut() {
+        o.xy = [0.0; crate::face::SHAPE_DIMS];
+    }
+    // One pass with a running maximum: when a better score arrives, what was accumulated is
+    // rescaled, so every weight stays within (0, 1] and nothing is scored twice.
+    let mut best = f32::NEG_INFINITY;
+    let mut total = 0.0f32;
+    let mut add = |score: f32, shape_at: &dyn Fn(usize) -> crate::face::FaceShape| {
+        if !score.is_finite() {
+            return;
+        }
+        if score > best {
+            let factor = if best.is_finite() {
+                libm::expf((best - score) * scale)
+            } else {
+                0.0
+            };
+            total *= factor;
+            for o in out[..len].iter_mut() {
+                o.xy.iter_mut().for_each(|v| *v *= factor);
+            }
+            best = score;
+        }
+        let w = libm::expf((score - best) * scale);
+        if w < 1e-6 {
+            return;
+        }
+        total += w;
+        for (k, o) in out[..len].iter_mut().enumerate() {
+            let s = shape_at(k);
+            for (a, b) in o.xy.iter_mut().zip(s.xy.iter()) {
+                *a += w * b;
+            }
+        }
+    };
+    if states_allowed {
+        for n in 0..model.states.len() {
+            let shape = model.states[n];
+            add(model.units.score(model.state_unit(n), obs), &move |_| shape);
+        }
+    }
+    for (s, seq) in model.sequences.iter().enumerate() {
+        add(
+            model.units.score(model.sequence_unit(s, 0, len), obs),
+            &|k| seq[k],
+        );
+    }
+    if let Some((s, end)) = continuation {
+        let seq = &model.sequences[s];
+        add(
+            model.units.score(model.sequence_unit(s, end, len), obs),
+            &move |k| seq[end + k],
+        );
+    }
+    if total > 0.0 {
+        for o in out[..len].iter_mut() {
+            o.xy.iter_mut().for_each(|v| *v /= total);
+        }
+    }
+}

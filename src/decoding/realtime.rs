@@ -1,7 +1,7 @@
 //! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
 
 use super::offline::encode;
-use super::process_path::{decide, window_best, Prev};
+use super::process_path::{decide, soft_shapes, window_best, Prev};
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd};
 use crate::model::Model;
@@ -14,6 +14,27 @@ pub const ADAPTIVE_SECONDS: f32 = 3.0;
 pub fn adaptive() -> Normalisation {
     Normalisation::Adaptive {
         time_constant_s: ADAPTIVE_SECONDS,
+    }
+}
+
+/// Options of the real-time decoder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RealtimeOptions {
+    /// Smoothing with previous faces.
+    pub smoothing: SmoothingSettings,
+    /// A face frame is voiced when at least this many of its 4 acoustic frames are.
+    pub voiced_min: usize,
+    /// Soft output temperature (see [`DecodeSettings::soft_temperature`]); `None` = paper.
+    pub soft_temperature: Option<f32>,
+}
+
+impl Default for RealtimeOptions {
+    fn default() -> Self {
+        Self {
+            smoothing: SmoothingSettings::default(),
+            voiced_min: 2,
+            soft_temperature: None,
+        }
     }
 }
 
@@ -31,14 +52,16 @@ pub struct RealtimeDecoder {
 
 impl RealtimeDecoder {
     /// A decoder for `model` with the paper's real-time settings (R = 1, one level).
-    pub fn new(model: &Model, voiced_min: usize, smoothing: SmoothingSettings) -> Self {
+    pub fn new(model: &Model, options: RealtimeOptions) -> Self {
         let settings = DecodeSettings {
             search_range: 1,
             max_levels: 1,
             part_frames: 1,
-            voiced_min,
+            voiced_min: options.voiced_min,
+            soft_temperature: options.soft_temperature,
             ..DecodeSettings::default()
         };
+        let smoothing = options.smoothing;
         Self {
             settings,
             prev: Prev::Silent,
@@ -75,8 +98,20 @@ impl RealtimeDecoder {
         let (shape, source, log_prob) = if voiced {
             let best = window_best(model, &self.settings, &self.window, 1);
             let choice = decide(model, self.prev, &self.window, 1, &best);
+            let mut soft = [crate::face::FaceShape::default(); 1];
+            if let Some(t) = self.settings.soft_temperature {
+                soft_shapes(
+                    model,
+                    &self.settings,
+                    self.prev,
+                    &self.window,
+                    1,
+                    t,
+                    &mut soft,
+                );
+            }
             self.prev = choice.next;
-            match choice.next {
+            let (shape, source, score) = match choice.next {
                 Prev::Sequence { seq, end } => {
                     let pos = end as usize - 1;
                     (
@@ -94,7 +129,16 @@ impl RealtimeDecoder {
                     choice.score,
                 ),
                 Prev::Silent => (model.silence_shape, Source::Silence, 0.0),
-            }
+            };
+            (
+                if self.settings.soft_temperature.is_some() {
+                    soft[0]
+                } else {
+                    shape
+                },
+                source,
+                score,
+            )
         } else {
             self.prev = Prev::Silent;
             (model.silence_shape, Source::Silence, 0.0)
@@ -126,11 +170,10 @@ impl RealtimeSynth {
         model: Model,
         sample_rate: u32,
         normalisation: Normalisation,
-        smoothing: SmoothingSettings,
-        voiced_min: usize,
+        options: RealtimeOptions,
     ) -> Result<Self, FeatureError> {
         let frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
-        let decoder = RealtimeDecoder::new(&model, voiced_min, smoothing);
+        let decoder = RealtimeDecoder::new(&model, options);
         Ok(Self {
             model,
             frontend,
@@ -173,16 +216,9 @@ pub fn run_realtime(
     samples: &[f32],
     sample_rate: u32,
     normalisation: Normalisation,
-    smoothing: SmoothingSettings,
-    voiced_min: usize,
+    options: RealtimeOptions,
 ) -> Result<Vec<FaceFrame>, FeatureError> {
-    let mut synth = RealtimeSynth::new(
-        model.clone(),
-        sample_rate,
-        normalisation,
-        smoothing,
-        voiced_min,
-    )?;
+    let mut synth = RealtimeSynth::new(model.clone(), sample_rate, normalisation, options)?;
     let faces = (samples.len() as u64 * crate::face::FACE_FPS as u64)
         .div_ceil(sample_rate.max(1) as u64) as usize;
     let mut frames = Vec::with_capacity(faces + 4);

@@ -3,7 +3,9 @@
 use super::baselines::{EnergyBaseline, NearestBaseline, RidgeBaseline};
 use super::metrics::{score_clip, ClipScore, ModeSummary};
 use crate::corpus::Clip;
-use crate::decoding::{run_realtime, synthesize, DecodeSettings, SearchKind, Source, SynthError};
+use crate::decoding::{
+    run_realtime, synthesize, DecodeSettings, RealtimeOptions, SearchKind, Source, SynthError,
+};
 use crate::face::FaceShape;
 use crate::features::{self, FeatureError, Normalisation};
 use crate::model::Model;
@@ -72,6 +74,8 @@ pub struct EvalSettings {
     pub nearest_frames: usize,
     /// Skip the baselines.
     pub skip_baselines: bool,
+    /// Soft output temperature for every mode (`None` = the paper's hard decision).
+    pub soft_temperature: Option<f32>,
 }
 
 impl Default for EvalSettings {
@@ -84,6 +88,7 @@ impl Default for EvalSettings {
             ridge_lambda: 100.0,
             nearest_frames: 30_000,
             skip_baselines: false,
+            soft_temperature: None,
         }
     }
 }
@@ -161,6 +166,7 @@ pub fn evaluate(
                 SearchKind::Exact
             },
             voiced_min: settings.voiced_min,
+            soft_temperature: settings.soft_temperature,
             ..DecodeSettings::default()
         };
         let scores: Vec<ClipScore> = (0..test.len())
@@ -198,8 +204,11 @@ pub fn evaluate(
                 &c.audio.samples,
                 c.audio.sample_rate,
                 norm,
-                settings.realtime_smoothing.clone(),
-                settings.voiced_min,
+                RealtimeOptions {
+                    smoothing: settings.realtime_smoothing.clone(),
+                    voiced_min: settings.voiced_min,
+                    soft_temperature: settings.soft_temperature,
+                },
             )?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();

@@ -10,8 +10,8 @@ use wasm_bindgen::prelude::*;
 
 use crate::audio::decode::decode_bytes;
 use crate::decoding::{
-    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceFrame, RealtimeSynth,
-    SearchKind, Source,
+    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceFrame, RealtimeOptions,
+    RealtimeSynth, SearchKind, Source, DEFAULT_SOFT_TEMPERATURE,
 };
 use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::features::Normalisation;
@@ -130,7 +130,12 @@ impl LiveSynth {
         } else {
             SmoothingSettings::off()
         };
-        let synth = RealtimeSynth::new(model, sample_rate, norm, smoothing, 2).map_err(js_err)?;
+        let options = RealtimeOptions {
+            smoothing,
+            voiced_min: 2,
+            soft_temperature: soft(DEFAULT_SOFT_TEMPERATURE),
+        };
+        let synth = RealtimeSynth::new(model, sample_rate, norm, options).map_err(js_err)?;
         Ok(LiveSynth {
             synth,
             input: vec![0.0; LIVE_INPUT_CAPACITY],
@@ -203,14 +208,23 @@ impl LiveSynth {
 #[wasm_bindgen]
 pub struct Synthesizer {
     model: Model,
+    soft_temperature: f32,
 }
 
-fn decode_settings(search: &str) -> Result<DecodeSettings, JsError> {
+fn soft(t: f32) -> Option<f32> {
+    (t > 0.0).then_some(t)
+}
+
+fn decode_settings(search: &str, soft_temperature: f32) -> Result<DecodeSettings, JsError> {
+    let base = DecodeSettings {
+        soft_temperature: soft(soft_temperature),
+        ..DecodeSettings::default()
+    };
     match search {
-        "exact" => Ok(DecodeSettings::default()),
+        "exact" => Ok(base),
         "paper" => Ok(DecodeSettings {
             search: SearchKind::Paper,
-            ..DecodeSettings::default()
+            ..base
         }),
         other => Err(JsError::new(&format!(
             "unknown search '{other}' (expected 'exact', 'paper' or 'realtime')"
@@ -225,7 +239,13 @@ impl Synthesizer {
     pub fn new(model_bytes: &[u8]) -> Result<Synthesizer, JsError> {
         Ok(Synthesizer {
             model: from_bytes(model_bytes).map_err(js_err)?,
+            soft_temperature: DEFAULT_SOFT_TEMPERATURE,
         })
+    }
+
+    /// Sets the soft-output temperature (0 = the paper's hard decision).
+    pub fn set_soft_temperature(&mut self, t: f32) {
+        self.soft_temperature = t;
     }
 
     /// Face records for mono `samples` at `sample_rate`. `mode` is `exact`, `paper` (offline
@@ -239,6 +259,7 @@ impl Synthesizer {
         smooth: bool,
         progress: Option<js_sys::Function>,
     ) -> Result<Vec<f32>, JsError> {
+        let soft_temperature = self.soft_temperature;
         let smoothing = if smooth {
             SmoothingSettings::default()
         } else {
@@ -250,12 +271,15 @@ impl Synthesizer {
                 samples,
                 sample_rate,
                 realtime::adaptive(),
-                smoothing,
-                2,
+                RealtimeOptions {
+                    smoothing,
+                    voiced_min: 2,
+                    soft_temperature: soft(soft_temperature),
+                },
             )
             .map_err(js_err)?
         } else {
-            let decode = decode_settings(mode)?;
+            let decode = decode_settings(mode, soft_temperature)?;
             let mut report = |fraction: f32| {
                 if let Some(f) = &progress {
                     let _ = f.call1(&JsValue::NULL, &JsValue::from_f64(fraction as f64));
