@@ -1,17 +1,28 @@
-// Page controller: wires the microphone button, the file drop zone, the level meter, the canvas
-// and the status line to the audio engine.
+// Page controller: wires the microphone button, the calibration, the file drop zone, the face
+// canvas, the level meter and the status line to the audio engine.
 
 import { AudioEngine, compileWasm } from './audio.js';
+import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
+import { NEUTRAL_SHAPE } from './face-shapes.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
 
-const HISTORY_FRAMES = 400; // 4 s of 10 ms levels on the canvas
+const HISTORY_FRAMES = 400; // 4 s of 10 ms levels under the meter
+const CALIBRATION_MS = 2000;
+/** The noise floor is this quantile of the calibration levels: robust to a cough or a click. */
+const NOISE_FLOOR_QUANTILE = 0.5;
 
 const $ = (id) => document.getElementById(id);
 const micButton = $('mic-button');
 const fileInput = $('file-input');
 const dropZone = $('drop-zone');
-const canvas = $('stage');
+const faceCanvas = $('stage');
+const historyCanvas = $('level-history');
+const calibrateButton = $('calibrate-button');
+const calibrationResult = $('calibration-result');
 const statusEl = $('status');
+const faceCtx = faceCanvas.getContext('2d');
+const eyes = createEyes({ now: performance.now() });
+let shape = NEUTRAL_SHAPE;
 
 const track = new LevelTrack();
 const meterView = new LevelMeterView($('level-meter'), $('level-readout'));
@@ -24,6 +35,14 @@ const debug = {
   track,
   /** The current stream's levels, oldest first (the last 60 s at most). */
   levels: () => Array.from(track.recent(track.values.length)),
+  calibration: null,
+  eyes,
+  /** Shows `next` (54 numbers, see face.js) from the next displayed frame on. */
+  setShape(next) {
+    if (!next || next.length !== SHAPE_LENGTH) throw new RangeError(`a shape has ${SHAPE_LENGTH} numbers`);
+    shape = Float32Array.from(next);
+  },
+  frames: 0,
 };
 window.lipsync = debug;
 
@@ -50,6 +69,7 @@ async function toggleMic() {
   if (engine.micActive) {
     engine.stopMic();
     setMicButton(false);
+    calibrateButton.disabled = true;
     debug.state = 'idle';
     setStatus('Microphone stopped.');
     return;
@@ -62,6 +82,7 @@ async function toggleMic() {
     debug.sampleRate = engine.sampleRate;
     debug.state = 'mic';
     setMicButton(true);
+    calibrateButton.disabled = false;
     setStatus(`Listening to the microphone at ${engine.sampleRate} Hz.`);
   } catch (err) {
     const denied = err?.name === 'NotAllowedError';
@@ -78,6 +99,7 @@ async function playFile(file) {
     const { duration, ended } = await engine.playFile(await file.arrayBuffer());
     track.reset();
     setMicButton(false);
+    calibrateButton.disabled = true;
     debug.sampleRate = engine.sampleRate;
     debug.state = 'file';
     setStatus(`Playing ${file.name} (${duration.toFixed(1)} s).`);
@@ -91,8 +113,29 @@ async function playFile(file) {
   }
 }
 
+/** Measures the noise floor: the median 10 ms level over 2 s of the live microphone. */
+async function calibrate() {
+  if (!engine?.micActive) return;
+  calibrateButton.disabled = true;
+  calibrationResult.textContent = 'Measuring… stay quiet.';
+  const from = track.length;
+  await new Promise((resolve) => setTimeout(resolve, CALIBRATION_MS));
+  calibrateButton.disabled = !engine.micActive;
+  const frames = Math.min(track.length - from, track.values.length);
+  if (frames < (CALIBRATION_MS / 10) * 0.5) {
+    calibrationResult.textContent = 'Too few levels arrived; try again.';
+    return;
+  }
+  const dbs = Array.from(track.recent(frames), toDb).sort((a, b) => a - b);
+  const noiseFloorDb = dbs[Math.floor(NOISE_FLOOR_QUANTILE * (dbs.length - 1))];
+  debug.calibration = { noiseFloorDb, frames };
+  calibrationResult.textContent = `Noise floor: ${Math.round(noiseFloorDb)} dBFS`;
+  setStatus(`Calibrated over ${(frames / 100).toFixed(1)} s.`);
+}
+
 function wireControls() {
   micButton.addEventListener('click', toggleMic);
+  calibrateButton.addEventListener('click', calibrate);
   fileInput.addEventListener('change', () => playFile(fileInput.files?.[0]));
   for (const type of ['dragenter', 'dragover']) {
     dropZone.addEventListener(type, (event) => {
@@ -110,14 +153,23 @@ function wireControls() {
 }
 
 function frame(now) {
-  meterView.update(toDb(track.latest()), now);
-  drawHistory(canvas, track.recent(HISTORY_FRAMES));
+  try {
+    eyes.update(now);
+    drawFace(faceCtx, shape, eyes);
+    meterView.update(toDb(track.latest()), now);
+    drawHistory(historyCanvas, track.recent(HISTORY_FRAMES));
+    debug.frames++;
+  } catch (err) {
+    reportError(`Drawing failed: ${err.message}`);
+    return;
+  }
   requestAnimationFrame(frame);
 }
 
 async function main() {
   wireControls();
-  trackCanvasSize(canvas);
+  trackCanvasSize(faceCanvas);
+  trackCanvasSize(historyCanvas);
   requestAnimationFrame(frame);
   try {
     const module = await compileWasm(new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url));
