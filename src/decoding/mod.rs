@@ -125,7 +125,7 @@ impl DecodeSettings {
 }
 
 /// Soft-output temperature used by the command line and the web app unless told otherwise.
-pub const DEFAULT_SOFT_TEMPERATURE: f32 = 0.0;
+pub const DEFAULT_SOFT_TEMPERATURE: f32 = 0.3;
 
 /// Acoustic frames per face frame (10 ms frames, 40 ms faces).
 pub const FRAMES_PER_FACE: usize = 4;

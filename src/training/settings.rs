@@ -49,7 +49,7 @@ impl Default for TrainSettings {
     fn default() -> Self {
         Self {
             frontend: FrontEndConfig::default(),
-            codebook_sizes: [32; 5],
+            codebook_sizes: [16; 5],
             vq_max_samples: 60_000,
             kmeans_iterations: 30,
             face_states: 16,
