@@ -1,5 +1,6 @@
 //! Audio decoding: every WAV flavour through hound, other containers through symphonia, and the
 //! typed errors for broken input.
+#![cfg(not(target_arch = "wasm32"))]
 
 use std::f32::consts::PI;
 use std::path::{Path, PathBuf};

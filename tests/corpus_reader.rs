@@ -1,5 +1,6 @@
 //! The corpus reader on a synthetic corpus written by the tests, every kind of defect it must
 //! report (with file and line), and, when present, the real GRID s1 corpus.
+#![cfg(not(target_arch = "wasm32"))]
 
 use std::f32::consts::PI;
 use std::path::{Path, PathBuf};

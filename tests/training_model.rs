@@ -1,8 +1,11 @@
 //! Training on a small synthetic corpus written by the test itself, the model file round trip,
 //! and the decoders' behaviour on the trained model.
+#![cfg(not(target_arch = "wasm32"))]
 
 use lipsync_hmm::corpus::{load_all, open_corpus, Split};
-use lipsync_hmm::decoding::{run_realtime, synthesize, DecodeSettings, RealtimeOptions, SearchKind, Source};
+use lipsync_hmm::decoding::{
+    run_realtime, synthesize, DecodeSettings, RealtimeOptions, SearchKind, Source,
+};
 use lipsync_hmm::face::{FaceShape, SHAPE_POINT_IDS};
 use lipsync_hmm::features::Normalisation;
 use lipsync_hmm::model::{from_bytes, to_bytes, Model, ModelError, FORMAT_VERSION};
@@ -28,13 +31,21 @@ fn mouth(open: f32, width: f32) -> FaceShape {
         let a = PI * k as f32 / 6.0;
         let top = k <= 6;
         let ry = if top { 0.08 } else { 0.1 + open };
-        set(48 + k, -width / 2.0 * a.cos(), if top { -ry * a.sin() } else { -ry * a.sin() });
+        set(
+            48 + k,
+            -width / 2.0 * a.cos(),
+            if top { -ry * a.sin() } else { -ry * a.sin() },
+        );
     }
     for k in 0..8u8 {
         let a = PI * k as f32 / 4.0;
         let top = k <= 4;
         let ry = if top { 0.01 } else { 0.01 + open };
-        set(60 + k, -width * 0.4 * a.cos(), -ry * a.sin() * if top { 1.0 } else { 1.0 });
+        set(
+            60 + k,
+            -width * 0.4 * a.cos(),
+            -ry * a.sin() * if top { 1.0 } else { 1.0 },
+        );
     }
     for k in 0..7u8 {
         let a = PI * (k as f32 + 1.0) / 8.0;
@@ -51,10 +62,30 @@ struct Vowel {
 }
 
 const VOWELS: [Vowel; 4] = [
-    Vowel { f1: 800.0, f2: 1200.0, open: 0.20, width: 0.55 },
-    Vowel { f1: 300.0, f2: 2300.0, open: 0.04, width: 0.62 },
-    Vowel { f1: 350.0, f2: 800.0, open: 0.08, width: 0.40 },
-    Vowel { f1: 550.0, f2: 1800.0, open: 0.12, width: 0.58 },
+    Vowel {
+        f1: 800.0,
+        f2: 1200.0,
+        open: 0.20,
+        width: 0.55,
+    },
+    Vowel {
+        f1: 300.0,
+        f2: 2300.0,
+        open: 0.04,
+        width: 0.62,
+    },
+    Vowel {
+        f1: 350.0,
+        f2: 800.0,
+        open: 0.08,
+        width: 0.40,
+    },
+    Vowel {
+        f1: 550.0,
+        f2: 1800.0,
+        open: 0.12,
+        width: 0.58,
+    },
 ];
 
 /// A clip: silence, a few "syllables" (harmonic tone shaped by two formant resonances), silence.
@@ -104,10 +135,16 @@ fn write_corpus(dir: &Path, clips: u32) {
     for c in 0..clips {
         let id = format!("syn{c:03}");
         let (samples, shapes) = clip_signal(c);
-        let spec = hound::WavSpec { channels: 1, sample_rate: RATE, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: RATE,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
         let mut w = hound::WavWriter::create(dir.join(format!("{id}.wav")), spec).unwrap();
         for s in &samples {
-            w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).unwrap();
+            w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16)
+                .unwrap();
         }
         w.finalize().unwrap();
         let mut csv = String::from("frame");
@@ -124,7 +161,11 @@ fn write_corpus(dir: &Path, clips: u32) {
         }
         std::fs::write(dir.join(format!("{id}.csv")), csv).unwrap();
         let split = if c % 5 == 4 { "test" } else { "train" };
-        let _ = writeln!(index, "{id},synthetic,en,tones,{:.3},{split}", samples.len() as f32 / RATE as f32);
+        let _ = writeln!(
+            index,
+            "{id},synthetic,en,tones,{:.3},{split}",
+            samples.len() as f32 / RATE as f32
+        );
     }
     std::fs::write(dir.join("index.csv"), index).unwrap();
 }
@@ -150,7 +191,8 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("lipsync-training-fixture-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("lipsync-training-fixture-{}", std::process::id()));
         write_corpus(&dir, 25);
         let corpus = open_corpus(&dir).unwrap();
         let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
@@ -176,9 +218,17 @@ fn trained_model_has_the_requested_shape_and_loads_back() {
     for (a, b) in q.units.groups.iter().zip(&f.model.units.groups) {
         let lowest = b.log_emit.iter().copied().fold(0.0f32, f32::min);
         let step = -lowest / 255.0;
-        assert!(a.log_emit.iter().zip(&b.log_emit).all(|(x, y)| (x - y).abs() <= step * 0.51 + 1e-6));
+        assert!(a
+            .log_emit
+            .iter()
+            .zip(&b.log_emit)
+            .all(|(x, y)| (x - y).abs() <= step * 0.51 + 1e-6));
     }
-    assert_eq!(to_bytes(&q, true).unwrap(), f.bytes, "quantising twice changes nothing");
+    assert_eq!(
+        to_bytes(&q, true).unwrap(),
+        f.bytes,
+        "quantising twice changes nothing"
+    );
 }
 
 #[test]
@@ -194,10 +244,19 @@ fn training_is_deterministic() {
 fn damaged_model_files_give_clear_errors() {
     let f = fixture();
     let b = &f.bytes;
-    assert_eq!(from_bytes(&b[..b.len() / 2]), Err(ModelError::Truncated { expected: b.len(), actual: b.len() / 2 }));
+    assert_eq!(
+        from_bytes(&b[..b.len() / 2]),
+        Err(ModelError::Truncated {
+            expected: b.len(),
+            actual: b.len() / 2
+        })
+    );
     let mut corrupt = b.clone();
     corrupt[b.len() / 3] ^= 0x55;
-    assert!(matches!(from_bytes(&corrupt), Err(ModelError::Corrupted { .. })));
+    assert!(matches!(
+        from_bytes(&corrupt),
+        Err(ModelError::Corrupted { .. })
+    ));
     let mut newer = b.clone();
     newer[4..6].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
     let err = from_bytes(&newer).unwrap_err();
@@ -215,23 +274,53 @@ fn offline_synthesis_follows_the_mouth_and_closes_it_in_silence() {
     let f = fixture();
     let (samples, truth) = test_clip();
     for search in [SearchKind::Paper, SearchKind::Exact] {
-        let decode = DecodeSettings { search, ..DecodeSettings::default() };
-        let track = synthesize(&f.model, &samples, RATE, &decode, &SmoothingSettings::default()).unwrap();
+        let decode = DecodeSettings {
+            search,
+            ..DecodeSettings::default()
+        };
+        let track = synthesize(
+            &f.model,
+            &samples,
+            RATE,
+            &decode,
+            &SmoothingSettings::default(),
+        )
+        .unwrap();
         assert_eq!(track.frames.len(), truth.len());
         assert_eq!(track.frames[0].source, Source::Silence);
         assert_eq!(track.frames[0].shape, f.model.silence_shape);
-        let ph: Vec<f64> = track.frames.iter().map(|x| x.shape.lip_height() as f64).collect();
+        let ph: Vec<f64> = track
+            .frames
+            .iter()
+            .map(|x| x.shape.lip_height() as f64)
+            .collect();
         let th: Vec<f64> = truth.iter().map(|x| x.lip_height() as f64).collect();
         let r = lipsync_hmm::eval::pearson(&ph, &th);
         assert!(r > 0.7, "{search:?}: lip-height r = {r}");
         // PrevS/PrevT are carried correctly (the paper's swapped assignment is fixed): a sequence
         // frame past position 0 always follows the previous position of the same sequence.
-        let unsmoothed = DecodeSettings { soft_temperature: None, ..decode };
-        let hard = synthesize(&f.model, &samples, RATE, &unsmoothed, &SmoothingSettings::off()).unwrap();
+        let unsmoothed = DecodeSettings {
+            soft_temperature: None,
+            ..decode
+        };
+        let hard = synthesize(
+            &f.model,
+            &samples,
+            RATE,
+            &unsmoothed,
+            &SmoothingSettings::off(),
+        )
+        .unwrap();
         for w in hard.frames.windows(2) {
             if let Source::Sequence { sequence, position } = w[1].source {
                 if position > 0 {
-                    assert_eq!(w[0].source, Source::Sequence { sequence, position: position - 1 });
+                    assert_eq!(
+                        w[0].source,
+                        Source::Sequence {
+                            sequence,
+                            position: position - 1
+                        }
+                    );
                 }
             }
         }
@@ -243,7 +332,11 @@ fn exact_search_scores_at_least_as_well_as_the_paper_search() {
     let f = fixture();
     let (samples, _) = test_clip();
     let score = |search| {
-        let d = DecodeSettings { search, soft_temperature: None, ..DecodeSettings::default() };
+        let d = DecodeSettings {
+            search,
+            soft_temperature: None,
+            ..DecodeSettings::default()
+        };
         let t = synthesize(&f.model, &samples, RATE, &d, &SmoothingSettings::off()).unwrap();
         t.frames.iter().map(|x| x.log_prob as f64).sum::<f64>()
     };
@@ -255,7 +348,8 @@ fn exact_search_scores_at_least_as_well_as_the_paper_search() {
 fn realtime_gives_25_faces_per_second_whatever_the_block_size() {
     let f = fixture();
     let (samples, truth) = test_clip();
-    let run = |norm| run_realtime(&f.model, &samples, RATE, norm, RealtimeOptions::default()).unwrap();
+    let run =
+        |norm| run_realtime(&f.model, &samples, RATE, norm, RealtimeOptions::default()).unwrap();
     let frames = run(lipsync_hmm::decoding::realtime::adaptive());
     assert_eq!(frames.len(), truth.len());
     assert!(frames.iter().enumerate().all(|(i, x)| x.index == i as u64));
@@ -276,5 +370,8 @@ fn realtime_gives_25_faces_per_second_whatever_the_block_size() {
     assert_eq!(&odd[..n], &frames[..n]);
     let calibrated = run(Normalisation::Calibrate { seconds: 1.0 });
     assert_eq!(calibrated.len(), truth.len());
-    assert!(calibrated[..20].iter().all(|x| x.source == Source::Silence), "calibration period shows the closed mouth");
+    assert!(
+        calibrated[..20].iter().all(|x| x.source == Source::Silence),
+        "calibration period shows the closed mouth"
+    );
 }

@@ -1,0 +1,46 @@
+//! The synthesis case shared by the native and the wasm test: the default model on a fixed
+//! speech-like signal, in the three modes, flattened to f32 values.
+
+use lipsync_hmm::decoding::{
+    realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
+};
+use lipsync_hmm::features::synthetic::speech_like;
+use lipsync_hmm::model::from_bytes;
+use lipsync_hmm::smoothing::SmoothingSettings;
+
+pub const MODEL: &[u8] = include_bytes!("../../models/default.lsm");
+
+fn flatten(frames: &[FaceFrame], out: &mut Vec<f32>) {
+    for f in frames {
+        out.push(f.index as f32);
+        out.push(f.log_prob);
+        out.extend_from_slice(&f.shape.xy);
+    }
+}
+
+/// Exact, paper and real-time tracks of 3 s of a speech-like signal at 22.05 kHz.
+pub fn synth_values() -> Vec<f32> {
+    let model = from_bytes(MODEL).expect("default model parses");
+    let rate = 22_050;
+    let samples = speech_like(rate, 3.0, 11);
+    let mut out = Vec::new();
+    for search in [SearchKind::Exact, SearchKind::Paper] {
+        let d = DecodeSettings {
+            search,
+            ..DecodeSettings::default()
+        };
+        let t = synthesize(&model, &samples, rate, &d, &SmoothingSettings::default())
+            .expect("synthesis");
+        flatten(&t.frames, &mut out);
+    }
+    let rt = run_realtime(
+        &model,
+        &samples,
+        rate,
+        realtime::adaptive(),
+        RealtimeOptions::default(),
+    )
+    .expect("real time");
+    flatten(&rt, &mut out);
+    out
+}
