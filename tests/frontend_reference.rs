@@ -30,7 +30,9 @@ struct Reference {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/frontend").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/frontend")
+        .join(name)
 }
 
 fn read_wav(path: &PathBuf) -> (Vec<f32>, u32) {
@@ -45,7 +47,10 @@ fn read_wav(path: &PathBuf) -> (Vec<f32>, u32) {
 }
 
 /// Largest |ours - reference| per column over the given frames.
-fn max_diff<const N: usize>(ours: impl Iterator<Item = [f32; N]>, reference: &[[f32; N]]) -> [f32; N] {
+fn max_diff<const N: usize>(
+    ours: impl Iterator<Item = [f32; N]>,
+    reference: &[[f32; N]],
+) -> [f32; N] {
     let mut worst = [0.0f32; N];
     for (a, b) in ours.zip(reference) {
         for d in 0..N {
@@ -65,11 +70,28 @@ fn matches_librosa_reference_at_16k() {
     let cfg = FrontEndConfig::default();
     let p = &reference.params;
     assert_eq!(
-        (p.frame_ms, p.mel_bands, p.mel_low_hz, p.mel_high_hz, p.pre_emphasis, p.lifter),
-        (cfg.frame_ms, cfg.mel_bands, cfg.mel_low_hz, cfg.mel_high_hz, cfg.pre_emphasis, cfg.lifter),
+        (
+            p.frame_ms,
+            p.mel_bands,
+            p.mel_low_hz,
+            p.mel_high_hz,
+            p.pre_emphasis,
+            p.lifter
+        ),
+        (
+            cfg.frame_ms,
+            cfg.mel_bands,
+            cfg.mel_low_hz,
+            cfg.mel_high_hz,
+            cfg.pre_emphasis,
+            cfg.lifter
+        ),
         "the fixture was made with other parameters than FrontEndConfig::default()"
     );
-    assert_eq!((p.power_floor, p.delta_window), (cfg.power_floor, cfg.delta_window));
+    assert_eq!(
+        (p.power_floor, p.delta_window),
+        (cfg.power_floor, cfg.delta_window)
+    );
 
     let raw = raw_frames(&samples, rate, &cfg).expect("features");
     assert_eq!(raw.len(), reference.frames);
@@ -79,20 +101,27 @@ fn matches_librosa_reference_at_16k() {
     let raw_diff = max_diff(raw.iter().copied(), &reference.raw);
     let pick = |f: &[f32; 27], offsets: [usize; 7]| offsets.map(|i| f[i]);
     let delta_diff = max_diff(
-        features.iter().map(|f| pick(f, [1, 15, 16, 17, 18, 19, 20])),
+        features
+            .iter()
+            .map(|f| pick(f, [1, 15, 16, 17, 18, 19, 20])),
         &reference.delta,
     );
     let delta2_diff = max_diff(
-        features.iter().map(|f| pick(f, [2, 21, 22, 23, 24, 25, 26])),
+        features
+            .iter()
+            .map(|f| pick(f, [2, 21, 22, 23, 24, 25, 26])),
         &reference.delta2,
     );
     let cepstral = raw_diff[1..].iter().copied().fold(0.0, f32::max);
-    println!("max |diff| log energy {:.2e}, c1..c12 {cepstral:.2e}", raw_diff[0]);
+    println!(
+        "max |diff| log energy {:.2e}, c1..c12 {cepstral:.2e}",
+        raw_diff[0]
+    );
     println!("max |diff| deltas {delta_diff:?}");
     println!("max |diff| delta-deltas {delta2_diff:?}");
 
-    // Measured: log energy 6e-6, cepstra 6e-5, deltas 1.5e-5, delta-deltas 2.5e-5 (f32 here
-    // against float64 there, fixture rounded to 7 significant digits). Bounds: about 8x that.
+    // Measured: log energy 5e-6, cepstra 7.5e-5, deltas 1.7e-5, delta-deltas 2.3e-5 (f32 here
+    // against float64 there, fixture rounded to 7 significant digits). Bounds: about 7x that.
     assert!(raw_diff[0] <= 5e-5, "log energy differs by {}", raw_diff[0]);
     assert!(cepstral <= 5e-4, "cepstra differ by up to {cepstral}");
     for d in delta_diff.iter().chain(&delta2_diff) {

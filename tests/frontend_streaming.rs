@@ -132,8 +132,8 @@ fn calibration_uses_the_first_seconds_exactly_like_batch() {
     let seconds = 2.0;
     let calibration_frames = 200;
 
-    let mut front =
-        StreamingFrontEnd::new(rate, &cfg, Normalisation::Calibrate { seconds }).expect("front end");
+    let mut front = StreamingFrontEnd::new(rate, &cfg, Normalisation::Calibrate { seconds })
+        .expect("front end");
     assert_eq!(front.calibration_progress(), 0.0);
     let mut frames = Vec::new();
     let mut progress = Vec::new();
@@ -141,7 +141,10 @@ fn calibration_uses_the_first_seconds_exactly_like_batch() {
         front.push(block, &mut |f: &StreamFrame| frames.push(*f));
         progress.push(front.calibration_progress());
     }
-    assert!(progress.windows(2).all(|p| p[0] <= p[1]), "progress is monotone");
+    assert!(
+        progress.windows(2).all(|p| p[0] <= p[1]),
+        "progress is monotone"
+    );
     assert_eq!(front.calibration_progress(), 1.0);
 
     let raw = raw_frames(&samples, rate, &cfg).expect("batch");
@@ -202,12 +205,17 @@ fn adaptive_mode_follows_a_change_of_level() {
     // Six time constants after the step the running means have caught up with +12 dB
     // (ln 16 = 2.77 in log-energy units).
     let settled_loud = mean_voiced_energy(1200, 1590);
-    assert!(settled_quiet.abs() < 0.5, "quiet part: mean E {settled_quiet}");
+    assert!(
+        settled_quiet.abs() < 0.5,
+        "quiet part: mean E {settled_quiet}"
+    );
     assert!(settled_loud.abs() < 0.5, "loud part: mean E {settled_loud}");
     let threshold_quiet = batch.threshold;
     let rise = front.threshold() - threshold_quiet;
     assert!((rise - 16f32.ln()).abs() < 0.5, "threshold rose by {rise}");
-    assert!(frames.iter().all(|f| f.features.iter().all(|x| x.is_finite())));
+    assert!(frames
+        .iter()
+        .all(|f| f.features.iter().all(|x| x.is_finite())));
     assert!(frames[..200].iter().all(|f| f.calibrating));
     assert!(frames[200..].iter().all(|f| !f.calibrating));
 }
@@ -227,7 +235,9 @@ fn non_finite_samples_are_zeroed_and_counted() {
     let frames = stream(&mut front, &samples, &[128], true);
     assert_eq!(front.non_finite_samples(), 6);
     assert_eq!(frames.len(), 100);
-    assert!(frames.iter().all(|f| f.features.iter().all(|x| x.is_finite())));
+    assert!(frames
+        .iter()
+        .all(|f| f.features.iter().all(|x| x.is_finite())));
 
     // Batch refuses the same input and says where.
     match analyse(&samples, rate, &cfg) {

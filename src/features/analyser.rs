@@ -1,6 +1,11 @@
 //! One window of samples to one raw frame `[log_energy, c1..c12]`.
 //!
-//! Batch and streaming both call [`FrameAnalyser::analyse`] on the same window contents, which is
+//! The Hamming window is a function of time, `0.54 + 0.46 cos(pi t / h)` for `|t| <= h` (h =
+//! half the window length), sampled at the exact times of the samples around the frame's centre.
+//! When the centre falls on a sample this is the usual symmetric Hamming window of `2h + 1`
+//! samples (401 at 16 kHz); otherwise it is the same curve shifted by a fraction of a sample.
+//!
+//! Batch and streaming both call [`FrameAnalyser::analyse`] on the same buffer contents, which is
 //! what makes their outputs bit-identical.
 
 use super::config::FrontEndConfig;
@@ -9,9 +14,78 @@ use super::filterbank::{cepstral_matrix, FilterBank};
 use super::timing::FrameTiming;
 use super::{RawFrame, RAW_DIMS};
 
+/// Windows for this many distinct centre phases are kept (standard rates need at most 4).
+const CACHED_PHASES: usize = 8;
+
+/// Hamming windows by centre phase, computed on first use into preallocated storage.
+struct WindowCache {
+    half_width: f64,
+    reach: f64,
+    len: usize,
+    phases: Vec<u64>,
+    weights: Vec<f32>,
+    inverse_power: Vec<f32>,
+    scratch: Vec<f32>,
+}
+
+impl WindowCache {
+    fn new(timing: &FrameTiming) -> Self {
+        let len = timing.buffer_len();
+        Self {
+            half_width: timing.half_width(),
+            reach: libm::ceil(timing.half_width()),
+            len,
+            phases: Vec::with_capacity(CACHED_PHASES),
+            weights: vec![0.0; CACHED_PHASES * len],
+            inverse_power: Vec::with_capacity(CACHED_PHASES),
+            scratch: vec![0.0; len],
+        }
+    }
+
+    /// The window for a centre `phase` samples after the buffer's sample `reach`, and
+    /// `1 / sum w^2`.
+    fn get(&mut self, phase: f64) -> (&[f32], f32) {
+        let key = phase.to_bits();
+        if let Some(i) = self.phases.iter().position(|&p| p == key) {
+            return (
+                &self.weights[i * self.len..(i + 1) * self.len],
+                self.inverse_power[i],
+            );
+        }
+        let (half_width, reach) = (self.half_width, self.reach);
+        if self.phases.len() < CACHED_PHASES {
+            let i = self.phases.len();
+            let slot = &mut self.weights[i * self.len..(i + 1) * self.len];
+            let inverse = fill_window(slot, half_width, reach, phase);
+            self.phases.push(key);
+            self.inverse_power.push(inverse);
+            (slot, inverse)
+        } else {
+            let inverse = fill_window(&mut self.scratch, half_width, reach, phase);
+            (&self.scratch, inverse)
+        }
+    }
+}
+
+/// Writes the Hamming window into `out` and returns `1 / sum w^2`.
+fn fill_window(out: &mut [f32], half_width: f64, reach: f64, phase: f64) -> f32 {
+    let mut power = 0.0f64;
+    for (j, w) in out.iter_mut().enumerate() {
+        let t = j as f64 - reach - phase;
+        let value = if t.abs() <= half_width {
+            0.54 + 0.46 * libm::cos(core::f64::consts::PI * t / half_width)
+        } else {
+            0.0
+        };
+        *w = value as f32;
+        power += f64::from(*w) * f64::from(*w);
+    }
+    (1.0 / power) as f32
+}
+
 /// Reusable state for analysing frames at one sample rate; allocates only in `new`.
 pub struct FrameAnalyser {
-    window: Vec<f32>,
+    windows: WindowCache,
     spectrum: RealPowerSpectrum,
     frame: Vec<f32>,
     power: Vec<f32>,
@@ -24,32 +98,25 @@ pub struct FrameAnalyser {
 impl FrameAnalyser {
     /// An analyser for `sample_rate`; the configuration must already be validated.
     pub fn new(sample_rate: u32, cfg: &FrontEndConfig) -> Self {
-        let window_len = FrameTiming::new(sample_rate, cfg).window_len();
-        let fft_len = window_len.next_power_of_two().max(4);
-        let window: Vec<f32> = (0..window_len)
-            .map(|n| {
-                let phase = 2.0 * core::f64::consts::PI * n as f64 / (window_len - 1) as f64;
-                (0.54 - 0.46 * libm::cos(phase)) as f32
-            })
-            .collect();
-        let window_power: f64 = window.iter().map(|&w| f64::from(w) * f64::from(w)).sum();
+        let timing = FrameTiming::new(sample_rate, cfg);
+        let fft_len = timing.buffer_len().next_power_of_two().max(4);
         let spectrum = RealPowerSpectrum::new(fft_len);
         let bins = spectrum.bins();
         Self {
-            window,
+            windows: WindowCache::new(&timing),
             spectrum,
             frame: vec![0.0; fft_len],
             power: vec![0.0; bins],
-            bank: FilterBank::new(cfg, sample_rate, fft_len, window_power),
+            bank: FilterBank::new(cfg, sample_rate, fft_len),
             log_mel: vec![0.0; cfg.mel_bands],
             cepstra: cepstral_matrix(cfg),
             floor: cfg.power_floor,
         }
     }
 
-    /// Window length in samples.
-    pub fn window_len(&self) -> usize {
-        self.window.len()
+    /// Length of the sample buffer `analyse` takes.
+    pub fn buffer_len(&self) -> usize {
+        self.windows.len
     }
 
     /// FFT length in samples.
@@ -57,9 +124,12 @@ impl FrameAnalyser {
         self.spectrum.len()
     }
 
-    /// Analyses one window of raw (not pre-emphasised) samples, `window_len()` long.
-    pub fn analyse(&mut self, samples: &[f32]) -> RawFrame {
-        for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(&self.window) {
+    /// Analyses one buffer of raw samples, [`FrameTiming::window_start`] to
+    /// [`FrameTiming::window_end`] of the frame, whose centre has the given
+    /// [`FrameTiming::phase`].
+    pub fn analyse(&mut self, samples: &[f32], phase: f64) -> RawFrame {
+        let (window, inverse_power) = self.windows.get(phase);
+        for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(window) {
             *dst = x * w;
         }
         self.spectrum.compute(&self.frame, &mut self.power);
@@ -73,11 +143,11 @@ impl FrameAnalyser {
             for (&p, &w) in self.power[band.first_bin..].iter().zip(&band.weights) {
                 sum += p * w;
             }
-            *log_mel = safe_log(sum, self.floor);
+            *log_mel = safe_log(sum * inverse_power, self.floor);
         }
 
         let mut raw = [0.0f32; RAW_DIMS];
-        raw[0] = safe_log(energy, self.floor);
+        raw[0] = safe_log(energy * inverse_power, self.floor);
         let bands = self.log_mel.len();
         for (c, row) in raw[1..].iter_mut().zip(self.cepstra.chunks_exact(bands)) {
             let mut sum = 0.0f32;
@@ -93,4 +163,42 @@ impl FrameAnalyser {
 /// `ln(max(x, floor))`, finite for every input (NaN and overflow included).
 fn safe_log(x: f32, floor: f32) -> f32 {
     libm::logf(x.max(floor).min(f32::MAX))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_centre_gives_the_symmetric_hamming_window() {
+        let timing = FrameTiming::new(16_000, &FrontEndConfig::default());
+        let mut cache = WindowCache::new(&timing);
+        let (w, _) = cache.get(0.0);
+        assert_eq!(w.len(), 402);
+        for (n, &v) in w[..401].iter().enumerate() {
+            let expected = 0.54 - 0.46 * (2.0 * std::f64::consts::PI * n as f64 / 400.0).cos();
+            assert!((f64::from(v) - expected).abs() < 1e-6, "sample {n}");
+        }
+        assert_eq!(w[401], 0.0);
+    }
+
+    #[test]
+    fn fractional_centre_shifts_the_window() {
+        let timing = FrameTiming::new(22_050, &FrontEndConfig::default());
+        let mut cache = WindowCache::new(&timing);
+        let peak = |w: &[f32]| {
+            w.iter()
+                .enumerate()
+                .fold(
+                    (0, 0.0f32),
+                    |best, (i, &v)| if v > best.1 { (i, v) } else { best },
+                )
+                .0
+        };
+        // Centre 0.25 sample after sample 276 of the buffer: the largest weight is at 276;
+        // at 0.75 it is at 277.
+        let early = peak(cache.get(0.25).0);
+        let late = peak(cache.get(0.75).0);
+        assert_eq!((early, late), (276, 277));
+    }
 }

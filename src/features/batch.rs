@@ -38,11 +38,11 @@ pub fn raw_frames(
     let timing = FrameTiming::new(sample_rate, cfg);
     let mut analyser = FrameAnalyser::new(sample_rate, cfg);
     let count = timing.frame_count(samples.len() as u64);
-    let mut window = vec![0.0f32; timing.window_len()];
+    let mut window = vec![0.0f32; timing.buffer_len()];
     let mut frames = Vec::with_capacity(count as usize);
     for k in 0..count {
         fill_window(&mut window, samples, timing.window_start(k));
-        frames.push(analyser.analyse(&window));
+        frames.push(analyser.analyse(&window, timing.phase(k)));
     }
     Ok(frames)
 }

@@ -37,16 +37,16 @@ pub struct FilterBank {
 }
 
 impl FilterBank {
-    /// Builds the bank for `sample_rate`, an FFT of `fft_len` points and a window whose squared
-    /// samples sum to `window_power`.
-    pub fn new(cfg: &FrontEndConfig, sample_rate: u32, fft_len: usize, window_power: f64) -> Self {
+    /// Builds the bank for `sample_rate` and an FFT of `fft_len` points. The weights still have
+    /// to be divided by the window's sum of squares, which the analyser does per frame.
+    pub fn new(cfg: &FrontEndConfig, sample_rate: u32, fft_len: usize) -> Self {
         let rate = f64::from(sample_rate);
         let bins = fft_len / 2 + 1;
         let high = f64::from(cfg.effective_mel_high_hz(sample_rate));
         let low = f64::from(cfg.mel_low_hz);
-        // Parseval: sum over all n bins of |X|^2 = n * sum (w x)^2, so this scale gives the
-        // window-weighted mean square, independent of rate and window length.
-        let scale = 1.0 / (fft_len as f64 * window_power);
+        // Parseval: sum over all n bins of |X|^2 = n * sum (w x)^2, so this scale, divided by
+        // sum w^2, gives the window-weighted mean square, independent of rate and window length.
+        let scale = 1.0 / fft_len as f64;
         let bin_hz = |k: usize| k as f64 * rate / fft_len as f64;
 
         let a = f64::from(cfg.pre_emphasis);
@@ -143,7 +143,7 @@ mod tests {
     #[test]
     fn bands_cover_the_range_and_stop_at_nyquist() {
         let cfg = FrontEndConfig::default();
-        let bank = FilterBank::new(&cfg, 8_000, 256, 1.0);
+        let bank = FilterBank::new(&cfg, 8_000, 256);
         assert_eq!(bank.bands.len(), cfg.mel_bands);
         assert!(bank.bands.iter().all(|b| !b.weights.is_empty()));
         let last = bank.bands.last().map(|b| b.first_bin + b.weights.len());

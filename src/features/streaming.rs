@@ -212,8 +212,8 @@ impl StreamingFrontEnd {
         let kernel = DeltaKernel::new(cfg);
         Ok(Self {
             analyser: FrameAnalyser::new(sample_rate, cfg),
-            ring: vec![0.0; timing.window_len()],
-            window: vec![0.0; timing.window_len()],
+            ring: vec![0.0; timing.buffer_len()],
+            window: vec![0.0; timing.buffer_len()],
             frames: vec![[0.0; 13]; kernel.len()],
             delta_window: vec![[0.0; 13]; kernel.len()],
             norm: NormState::new(&norm, cfg),
@@ -343,7 +343,7 @@ impl StreamingFrontEnd {
                 0.0
             };
         }
-        let raw = self.analyser.analyse(&self.window);
+        let raw = self.analyser.analyse(&self.window, self.timing.phase(k));
         let slots = self.frames.len() as u64;
         self.frames[(k % slots) as usize] = raw;
         self.next_raw += 1;

@@ -150,7 +150,8 @@ pub fn speech_like(sample_rate: u32, seconds: f32, seed: u64) -> Vec<f32> {
     let mut current = 0;
     for n in 0..count {
         let t = n as f64 / rate;
-        while current + 1 < segments.len() && t >= segments[current].start + segments[current].duration
+        while current + 1 < segments.len()
+            && t >= segments[current].start + segments[current].duration
         {
             current += 1;
         }

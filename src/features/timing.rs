@@ -1,61 +1,81 @@
 //! Where each acoustic frame sits in the input.
 //!
-//! Frame `k` is centred at `(k + 0.5) * frame_ms` (5, 15, 25 ... ms with the default 10 ms step).
-//! The centre is rounded to the nearest sample from the exact time, never accumulated from a
-//! rounded hop, so non-integer hops (220.5 samples at 22.05 kHz) never drift.
+//! Frame `k` is centred at exactly `(k + 0.5) * frame_ms` (5, 15, 25 ... ms with the default
+//! 10 ms step). The centre is computed from the frame number each time, never accumulated from
+//! a rounded hop, and the Hamming window is evaluated at the exact times of the samples around
+//! it, so a non-integer hop (220.5 samples at 22.05 kHz) neither drifts nor jitters, and frames
+//! at different rates see the same stretch of sound.
 
 use super::config::FrontEndConfig;
 
 /// Frame placement for one sample rate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameTiming {
-    sample_rate: f64,
-    frame_ms: f64,
-    window_len: usize,
+    step: f64,
+    half_width: f64,
+    reach: i64,
+    buffer_len: usize,
 }
 
 impl FrameTiming {
     /// Placement for `sample_rate` and the frame step and window length of `cfg`.
     pub fn new(sample_rate: u32, cfg: &FrontEndConfig) -> Self {
         let rate = f64::from(sample_rate);
-        let window = libm::floor(f64::from(cfg.window_ms) * rate / 1000.0 + 0.5);
+        let half_width = f64::from(cfg.window_ms) * rate / 2000.0;
+        let reach = libm::ceil(half_width) as i64;
         Self {
-            sample_rate: rate,
-            frame_ms: f64::from(cfg.frame_ms),
-            window_len: (window as usize).max(2),
+            step: f64::from(cfg.frame_ms) * rate / 1000.0,
+            half_width,
+            reach,
+            buffer_len: 2 * reach as usize + 2,
         }
     }
 
-    /// Window length in samples: `window_ms` rounded to the nearest sample.
-    pub fn window_len(&self) -> usize {
-        self.window_len
+    /// Half the window length, in samples (not rounded).
+    pub fn half_width(&self) -> f64 {
+        self.half_width
+    }
+
+    /// Samples in the buffer that holds one window: every sample within half a window of the
+    /// centre, whatever the centre's fractional position.
+    pub fn buffer_len(&self) -> usize {
+        self.buffer_len
+    }
+
+    /// Exact centre of frame `k`, in samples from the start of the input.
+    pub fn centre(&self, k: u64) -> f64 {
+        (2.0 * k as f64 + 1.0) * self.step / 2.0
     }
 
     /// The sample nearest to the centre of frame `k`.
     pub fn centre_sample(&self, k: u64) -> i64 {
-        let exact = (2.0 * k as f64 + 1.0) * self.frame_ms * self.sample_rate / 2000.0;
-        libm::floor(exact + 0.5) as i64
+        libm::floor(self.centre(k) + 0.5) as i64
     }
 
-    /// First sample of frame `k`'s window (negative near the start: zero padding).
+    /// Fraction of a sample by which frame `k`'s centre lies after sample `floor(centre)`.
+    pub fn phase(&self, k: u64) -> f64 {
+        let c = self.centre(k);
+        c - libm::floor(c)
+    }
+
+    /// First sample of frame `k`'s window buffer (negative near the start: zero padding).
     pub fn window_start(&self, k: u64) -> i64 {
-        self.centre_sample(k) - (self.window_len / 2) as i64
+        libm::floor(self.centre(k)) as i64 - self.reach
     }
 
-    /// One past the last sample of frame `k`'s window.
+    /// One past the last sample of frame `k`'s window buffer.
     pub fn window_end(&self, k: u64) -> i64 {
-        self.window_start(k) + self.window_len as i64
+        self.window_start(k) + self.buffer_len as i64
     }
 
     /// Number of frames whose centre lies inside an input of `num_samples` samples.
     pub fn frame_count(&self, num_samples: u64) -> u64 {
-        let n = num_samples as i64;
-        let per_frame = self.frame_ms * self.sample_rate / 1000.0;
-        let mut k = libm::floor(num_samples as f64 / per_frame) as u64;
-        while self.centre_sample(k) < n {
+        let n = num_samples as f64;
+        let mut k = libm::floor(n / self.step) as u64;
+        while self.centre(k) < n {
             k += 1;
         }
-        while k > 0 && self.centre_sample(k - 1) >= n {
+        while k > 0 && self.centre(k - 1) >= n {
             k -= 1;
         }
         k
@@ -72,15 +92,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn centres_follow_exact_time_at_non_integer_hop() {
+    fn centres_are_exact_at_non_integer_hop() {
         let t = FrameTiming::new(22_050, &FrontEndConfig::default());
-        assert_eq!(t.window_len(), 551);
         // 5 ms = 110.25 samples, 15 ms = 330.75 samples.
-        assert_eq!(t.centre_sample(0), 110);
-        assert_eq!(t.centre_sample(1), 331);
-        // After an hour the centre is still the rounded exact time.
-        let k = 360_000;
-        assert_eq!(t.centre_sample(k), (k as i64 * 2205 + 1103) / 10);
+        assert_eq!(
+            (t.centre(0), t.phase(0), t.centre_sample(0)),
+            (110.25, 0.25, 110)
+        );
+        assert_eq!(
+            (t.centre(1), t.phase(1), t.centre_sample(1)),
+            (330.75, 0.75, 331)
+        );
+        assert_eq!(t.half_width(), 275.625);
+        assert_eq!(t.window_start(1), 330 - 276);
+        // After ten hours the centre is still exact: (2k + 1) * 110.25 samples.
+        let k = 3_600_000;
+        assert_eq!(t.centre(k), (2 * k + 1) as f64 * 110.25);
     }
 
     #[test]
@@ -91,5 +118,8 @@ mod tests {
         assert_eq!(t.frame_count(81), 1);
         assert_eq!(t.frame_count(16_000), 100);
         assert_eq!(t.frame_count(16_081), 101);
+        let t = FrameTiming::new(44_100, &FrontEndConfig::default());
+        // Frame 0 is centred at 220.5 samples.
+        assert_eq!((t.frame_count(220), t.frame_count(221)), (0, 1));
     }
 }

@@ -6,7 +6,8 @@ Writes into tests/fixtures/frontend/:
 
 The features are computed with librosa (STFT, HTK mel filter bank, Savitzky-Golay deltas) and
 scipy (orthonormal DCT-II), with exactly the parameters of FrontEndConfig::default():
-25 ms symmetric Hamming window, frame k centred at (10k + 5) ms, 512-point FFT, 26 HTK-mel
+25 ms Hamming window (as a function of time; at 16 kHz with frame centres on samples it is
+numpy.hamming(401)), frame k centred at (10k + 5) ms, 512-point FFT, 26 HTK-mel
 triangles from 0 to 8 kHz (no area normalisation), pre-emphasis 0.97 applied as the gain of the
 16 kHz first-order filter at each bin, HTK lifter 22, power floor 1e-10, energy = mean square
 below 8 kHz, deltas over 5 frames with the edge frames repeated.
@@ -39,7 +40,10 @@ SENTENCE = "Shall we see the sea? Yes, please."
 
 RATE = 16000
 FRAME_MS = 10.0
-WINDOW_LEN = 400  # round(25 ms * 16 kHz)
+WINDOW_MS = 25.0
+HALF_WIDTH = WINDOW_MS * RATE / 2000  # 200 samples
+REACH = int(np.ceil(HALF_WIDTH))
+BUFFER_LEN = 2 * REACH + 2  # every sample within half a window of a centre
 FFT_LEN = 512  # next power of two
 MEL_BANDS = 26
 MEL_LOW_HZ = 0.0
@@ -71,27 +75,37 @@ def speech_wav(path: pathlib.Path) -> None:
 
 
 def frame_centres(num_samples: int) -> np.ndarray:
+    """Exact centres in samples of the frames whose centre lies inside the input."""
     centres = []
     k = 0
     while True:
-        c = int(np.floor((2 * k + 1) * FRAME_MS * RATE / 2000.0 + 0.5))
+        c = (2 * k + 1) * FRAME_MS * RATE / 2000.0
         if c >= num_samples:
             return np.array(centres)
         centres.append(c)
         k += 1
 
 
+def hamming_at(phase: float) -> np.ndarray:
+    """The window as a function of time, sampled over a buffer starting REACH samples before
+    sample floor(centre); the centre lies `phase` samples after that sample."""
+    t = np.arange(BUFFER_LEN) - REACH - phase
+    return np.where(np.abs(t) <= HALF_WIDTH, 0.54 + 0.46 * np.cos(np.pi * t / HALF_WIDTH), 0.0)
+
+
 def reference_features(x: np.ndarray):
     centres = frame_centres(len(x))
-    starts = centres - WINDOW_LEN // 2
+    assert np.all(centres == np.floor(centres)), "at 16 kHz every centre falls on a sample"
+    starts = centres.astype(int) - REACH
     hop = int(RATE * FRAME_MS / 1000)
     assert np.all(np.diff(starts) == hop), "16 kHz frames have an integer hop"
     pad_front = -int(starts[0])
     pad_back = int(starts[-1] + FFT_LEN - len(x)) + 1
     padded = np.concatenate([np.zeros(pad_front), x, np.zeros(max(pad_back, 0))])
-    # The window occupies the first WINDOW_LEN of the FFT_LEN points, the rest is zero padding.
+    # The window occupies the first BUFFER_LEN of the FFT_LEN points, the rest is zero padding.
     window = np.zeros(FFT_LEN)
-    window[:WINDOW_LEN] = np.hamming(WINDOW_LEN)
+    window[:BUFFER_LEN] = hamming_at(0.0)
+    assert np.allclose(window[: 2 * REACH + 1], np.hamming(2 * REACH + 1), atol=1e-12)
     stft = librosa.stft(
         padded, n_fft=FFT_LEN, hop_length=hop, win_length=FFT_LEN, window=window, center=False
     )[:, : len(centres)]
@@ -124,7 +138,7 @@ def classic_psf_difference(x: np.ndarray, raw: np.ndarray, starts: np.ndarray) -
     pad_front = -int(starts[0])
     padded = np.concatenate([np.zeros(pad_front), x])
     feats = psf.mfcc(
-        padded, samplerate=RATE, winlen=WINDOW_LEN / RATE, winstep=FRAME_MS / 1000, numcep=13,
+        padded, samplerate=RATE, winlen=(2 * REACH + 1) / RATE, winstep=FRAME_MS / 1000, numcep=13,
         nfilt=MEL_BANDS, nfft=FFT_LEN, lowfreq=MEL_LOW_HZ, highfreq=MEL_HIGH_HZ,
         preemph=PRE_EMPHASIS, ceplifter=LIFTER, appendEnergy=False, winfunc=np.hamming,
     )
@@ -156,7 +170,7 @@ def main() -> None:
         "sentence": SENTENCE,
         "sample_rate": RATE,
         "params": {
-            "frame_ms": FRAME_MS, "window_len": WINDOW_LEN, "fft_len": FFT_LEN,
+            "frame_ms": FRAME_MS, "window_ms": WINDOW_MS, "fft_len": FFT_LEN,
             "mel_bands": MEL_BANDS, "mel_low_hz": MEL_LOW_HZ, "mel_high_hz": MEL_HIGH_HZ,
             "pre_emphasis": PRE_EMPHASIS, "lifter": LIFTER, "power_floor": POWER_FLOOR,
             "delta_window": DELTA_WIDTH // 2,
