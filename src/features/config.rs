@@ -54,7 +54,7 @@ impl Default for SilenceConfig {
             min_peak_gap_db: 10.0,
             min_peak_fraction: 0.05,
             max_valley_ratio: 0.8,
-            lone_mode_gap_db: 30.0,
+            lone_mode_gap_db: 40.0,
             lone_mode_speech_db: -50.0,
         }
     }

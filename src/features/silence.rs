@@ -216,10 +216,10 @@ mod tests {
         let cfg = FrontEndConfig::default();
         let speech = energies_db(&[(-25.0, 10.0, 500)]);
         let t = log_energy_to_db(silence_threshold(&speech, &cfg));
-        assert!((t - -40.0).abs() < 2.0, "speech-only threshold {t} dB");
+        assert!((t - -45.0).abs() < 2.0, "speech-only threshold {t} dB");
         let noise = energies_db(&[(-70.0, 3.0, 500)]);
         let t = log_energy_to_db(silence_threshold(&noise, &cfg));
-        assert!((t - -55.0).abs() < 2.0, "silence-only threshold {t} dB");
+        assert!((t - -50.0).abs() < 2.0, "silence-only threshold {t} dB");
         let t = log_energy_to_db(silence_threshold(&[], &cfg));
         assert_eq!(t, cfg.silence.lone_mode_speech_db);
         let floor = [libm::logf(cfg.power_floor); 100];
