@@ -203,3 +203,38 @@ pub fn speech_like_pauses(seconds: f32, seed: u64) -> Vec<(f64, f64)> {
         .map(|s| (s.start, s.start + s.duration))
         .collect()
 }
+
+/// Feature values of fixed synthetic inputs, covering the batch analysis (raw frames, features,
+/// threshold, means) and the streaming front end with adaptive normalisation, at 22.05 kHz
+/// (fractional frame centres) and 48 kHz. Native and wasm builds must give the same bits; the
+/// test suites compare this against a committed fixture.
+pub fn fingerprint() -> Vec<f32> {
+    use super::{analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd};
+
+    let cfg = FrontEndConfig::default();
+    let mut out = Vec::new();
+    for (rate, seed) in [(22_050u32, 2024u64), (48_000, 2025)] {
+        let samples = speech_like(rate, 1.0, seed);
+        let Ok(analysis) = analyse(&samples, rate, &cfg) else {
+            out.push(f32::NAN);
+            continue;
+        };
+        out.push(analysis.threshold);
+        out.extend_from_slice(&analysis.means);
+        out.extend(analysis.raw.iter().flatten());
+        out.extend(analysis.features.iter().flatten());
+        let norm = Normalisation::Adaptive {
+            time_constant_s: 0.5,
+        };
+        let Ok(mut front) = StreamingFrontEnd::new(rate, &cfg, norm) else {
+            out.push(f32::NAN);
+            continue;
+        };
+        let mut sink = |f: &StreamFrame| out.extend_from_slice(&f.features);
+        for block in samples.chunks(128) {
+            front.push(block, &mut sink);
+        }
+        front.finish(&mut sink);
+    }
+    out
+}

@@ -1,0 +1,47 @@
+//! Wasm half of the native-equals-wasm check (run with
+//! `wasm-pack test --headless --chrome -- --test wasm_frontend`): the fingerprint computed in the
+//! browser equals the fixture that the native test suite checks, bit for bit.
+#![cfg(target_arch = "wasm32")]
+
+use lipsync_hmm::features::synthetic::fingerprint;
+use lipsync_hmm::features::{
+    analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
+};
+use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
+
+wasm_bindgen_test_configure!(run_in_browser);
+
+const FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint.bin");
+
+#[wasm_bindgen_test]
+fn wasm_features_equal_the_native_fixture_bit_for_bit() {
+    let values = fingerprint();
+    assert_eq!(FIXTURE.len(), 4 * values.len(), "fixture length");
+    for (i, (stored, v)) in FIXTURE.chunks_exact(4).zip(&values).enumerate() {
+        let stored = f32::from_le_bytes([stored[0], stored[1], stored[2], stored[3]]);
+        assert!(
+            stored.to_bits() == v.to_bits(),
+            "value {i} differs: native {stored:e}, wasm {v:e}"
+        );
+    }
+}
+
+#[wasm_bindgen_test]
+fn wasm_streaming_in_worklet_quanta_equals_batch() {
+    let cfg = FrontEndConfig::default();
+    let rate = 44_100;
+    let samples = lipsync_hmm::features::synthetic::speech_like(rate, 1.0, 77);
+    let analysis = analyse(&samples, rate, &cfg).expect("analysis");
+    let norm = Normalisation::Fixed {
+        means: analysis.means,
+        threshold: analysis.threshold,
+    };
+    let mut front = StreamingFrontEnd::new(rate, &cfg, norm).expect("front end");
+    let mut frames = Vec::new();
+    let mut sink = |f: &StreamFrame| frames.push(f.features);
+    for block in samples.chunks(128) {
+        front.push(block, &mut sink);
+    }
+    front.finish(&mut sink);
+    assert_eq!(frames, analysis.features);
+}
