@@ -22,9 +22,12 @@ fn config(causal: bool) -> FrontEndConfig {
     }
 }
 
+/// A test signal and its batch analysis.
+type Case = (Vec<f32>, Analysis);
+
 /// Signal and batch analysis per (rate, causal), computed once.
-fn batch(rate: u32, causal: bool) -> (Vec<f32>, Analysis) {
-    static CACHE: OnceLock<Mutex<HashMap<(u32, bool), (Vec<f32>, Analysis)>>> = OnceLock::new();
+fn batch(rate: u32, causal: bool) -> Case {
+    static CACHE: OnceLock<Mutex<HashMap<(u32, bool), Case>>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
     map.entry((rate, causal))

@@ -60,13 +60,13 @@ impl RealPowerSpectrum {
         let z0 = self.packed[0];
         power[0] = square(z0.re + z0.im);
         power[half] = square(z0.re - z0.im);
-        for k in 1..half {
+        for (k, out) in power.iter_mut().enumerate().take(half).skip(1) {
             let a = self.packed[k];
             let b = self.packed[half - k].conj();
             let even = (a + b) * 0.5;
             let odd = (a - b) * Complex32::new(0.0, -0.5);
             let x = even + self.split_twiddles[k] * odd;
-            power[k] = x.re * x.re + x.im * x.im;
+            *out = x.re * x.re + x.im * x.im;
         }
     }
 }

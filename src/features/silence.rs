@@ -80,7 +80,7 @@ impl EnergyHistogram {
     pub fn add(&mut self, log_energy: f32) {
         let offset = (log_energy_to_db(log_energy) - self.floor_db) / self.settings.bin_db;
         // Offsets below half a bin are the floor itself: digital silence.
-        if !(offset >= 0.5) {
+        if offset.is_nan() || offset < 0.5 {
             return;
         }
         let bin = (offset as usize).min(self.counts.len() - 1);
