@@ -215,6 +215,7 @@ fn adaptive_mode_follows_a_change_of_level() {
     assert!(settled_loud.abs() < 0.5, "loud part: mean E {settled_loud}");
     let threshold_quiet = batch.threshold;
     let rise = front.threshold() - threshold_quiet;
+    println!("adaptive: mean voiced E {settled_quiet:.3} before, {settled_loud:.3} after the step; threshold rose {rise:.3} (ln 16 = 2.773)");
     assert!((rise - 16f32.ln()).abs() < 0.5, "threshold rose by {rise}");
     assert!(frames
         .iter()
