@@ -13,7 +13,9 @@ use lipsync_hmm::features::{
 use proptest::prelude::*;
 
 const SECONDS: f32 = 1.6;
-const RATES: [u32; 6] = [8_000, 11_025, 16_000, 22_050, 44_100, 48_000];
+// 44 056 Hz (some video soundtracks) has 25 distinct frame-centre phases: more than the
+// analyser caches, so it also covers windows computed on the fly.
+const RATES: [u32; 7] = [8_000, 11_025, 16_000, 22_050, 44_056, 44_100, 48_000];
 
 fn config(causal: bool) -> FrontEndConfig {
     FrontEndConfig {
@@ -290,7 +292,8 @@ fn finish_keeps_what_was_learnt_and_reset_forgets_it() {
     let second = stream(&mut front, &samples, &[512], true);
     assert_eq!(second.len(), first.len());
     assert_eq!(second[0].index, 0);
-    assert!(second.iter().all(|f| !f.calibrating || f.index < 100));
+    assert!(first[..100].iter().all(|f| f.calibrating));
+    assert!(second.iter().all(|f| !f.calibrating));
     assert_eq!(front.means(), means);
     assert_eq!(second[150].features, first[150].features);
     front.reset();

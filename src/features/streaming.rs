@@ -52,6 +52,8 @@ struct NormState {
     running: RunningMeans,
     warmup_frames: u64,
     frames_seen: u64,
+    /// Frames of the current stream with a lower index are flagged `calibrating`.
+    calibrating_until: u64,
 }
 
 impl NormState {
@@ -92,6 +94,7 @@ impl NormState {
             running: RunningMeans::new(1),
             warmup_frames,
             frames_seen: 0,
+            calibrating_until: 0,
         };
         state.restart();
         state
@@ -102,6 +105,7 @@ impl NormState {
         self.histogram.clear();
         self.calibration.clear();
         self.frames_seen = 0;
+        self.calibrating_until = self.warmup_frames;
         match self.initial {
             Normalisation::Fixed { means, threshold } => {
                 self.means = means;
@@ -177,7 +181,17 @@ impl NormState {
     }
 
     fn is_calibrating(&self, index: u64) -> bool {
-        !matches!(self.mode, Mode::Fixed) && index < self.warmup_frames
+        index < self.calibrating_until
+    }
+
+    /// A new stream starts: only the warm-up that is still missing is flagged in it.
+    fn next_stream(&mut self) {
+        self.calibrating_until = match self.mode {
+            Mode::Fixed | Mode::Calibrated => 0,
+            Mode::Calibrate { .. } | Mode::Adaptive { .. } => {
+                self.warmup_frames.saturating_sub(self.frames_seen)
+            }
+        };
     }
 }
 
@@ -268,6 +282,7 @@ impl StreamingFrontEnd {
         while self.next_emit < total {
             self.emit(self.next_emit, total - 1, sink);
         }
+        self.norm.next_stream();
         self.restart_signal();
     }
 
