@@ -120,8 +120,8 @@ fn matches_librosa_reference_at_16k() {
     println!("max |diff| deltas {delta_diff:?}");
     println!("max |diff| delta-deltas {delta2_diff:?}");
 
-    // Measured: log energy 6e-6, cepstra 6e-5, deltas 1.5e-5, delta-deltas 2.5e-5 (f32 here
-    // against float64 there, fixture rounded to 7 significant digits). Bounds: about 8x that.
+    // Measured: log energy 5e-6, cepstra 7.5e-5, deltas 1.7e-5, delta-deltas 2.3e-5 (f32 here
+    // against float64 there, fixture rounded to 7 significant digits). Bounds: about 7x that.
     assert!(raw_diff[0] <= 5e-5, "log energy differs by {}", raw_diff[0]);
     assert!(cepstral <= 5e-4, "cepstra differ by up to {cepstral}");
     for d in delta_diff.iter().chain(&delta2_diff) {

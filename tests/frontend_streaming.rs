@@ -13,7 +13,9 @@ use lipsync_hmm::features::{
 use proptest::prelude::*;
 
 const SECONDS: f32 = 1.6;
-const RATES: [u32; 6] = [8_000, 11_025, 16_000, 22_050, 44_100, 48_000];
+// 44 056 Hz (some video soundtracks) has 25 distinct frame-centre phases: more than the
+// analyser caches, so it also covers windows computed on the fly.
+const RATES: [u32; 7] = [8_000, 11_025, 16_000, 22_050, 44_056, 44_100, 48_000];
 
 fn config(causal: bool) -> FrontEndConfig {
     FrontEndConfig {
@@ -22,10 +24,12 @@ fn config(causal: bool) -> FrontEndConfig {
     }
 }
 
+/// A test signal and its batch analysis.
+type Case = (Vec<f32>, Analysis);
+
 /// Signal and batch analysis per (rate, causal), computed once.
-fn batch(rate: u32, causal: bool) -> (Vec<f32>, Analysis) {
-    type Cache = Mutex<HashMap<(u32, bool), (Vec<f32>, Analysis)>>;
-    static CACHE: OnceLock<Cache> = OnceLock::new();
+fn batch(rate: u32, causal: bool) -> Case {
+    static CACHE: OnceLock<Mutex<HashMap<(u32, bool), Case>>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
     map.entry((rate, causal))
@@ -213,6 +217,7 @@ fn adaptive_mode_follows_a_change_of_level() {
     assert!(settled_loud.abs() < 0.5, "loud part: mean E {settled_loud}");
     let threshold_quiet = batch.threshold;
     let rise = front.threshold() - threshold_quiet;
+    println!("adaptive: mean voiced E {settled_quiet:.3} before, {settled_loud:.3} after the step; threshold rose {rise:.3} (ln 16 = 2.773)");
     assert!((rise - 16f32.ln()).abs() < 0.5, "threshold rose by {rise}");
     assert!(frames
         .iter()
@@ -287,7 +292,8 @@ fn finish_keeps_what_was_learnt_and_reset_forgets_it() {
     let second = stream(&mut front, &samples, &[512], true);
     assert_eq!(second.len(), first.len());
     assert_eq!(second[0].index, 0);
-    assert!(second.iter().all(|f| !f.calibrating || f.index < 100));
+    assert!(first[..100].iter().all(|f| f.calibrating));
+    assert!(second.iter().all(|f| !f.calibrating));
     assert_eq!(front.means(), means);
     assert_eq!(second[150].features, first[150].features);
     front.reset();
