@@ -31,21 +31,13 @@ fn mouth(open: f32, width: f32) -> FaceShape {
         let a = PI * k as f32 / 6.0;
         let top = k <= 6;
         let ry = if top { 0.08 } else { 0.1 + open };
-        set(
-            48 + k,
-            -width / 2.0 * a.cos(),
-            if top { -ry * a.sin() } else { -ry * a.sin() },
-        );
+        set(48 + k, -width / 2.0 * a.cos(), -ry * a.sin());
     }
     for k in 0..8u8 {
         let a = PI * k as f32 / 4.0;
         let top = k <= 4;
         let ry = if top { 0.01 } else { 0.01 + open };
-        set(
-            60 + k,
-            -width * 0.4 * a.cos(),
-            -ry * a.sin() * if top { 1.0 } else { 1.0 },
-        );
+        set(60 + k, -width * 0.4 * a.cos(), -ry * a.sin());
     }
     for k in 0..7u8 {
         let a = PI * (k as f32 + 1.0) / 8.0;
@@ -104,8 +96,8 @@ fn clip_signal(seed: u32) -> (Vec<f32>, Vec<FaceShape>) {
         let v = &VOWELS[(next() * 4.0) as usize % 4];
         let len = 4 + (next() * 5.0) as usize;
         let f0 = 110.0 + 40.0 * next();
-        for j in frame..frame + len {
-            shapes[j] = mouth(v.open, v.width);
+        for s in &mut shapes[frame..frame + len] {
+            *s = mouth(v.open, v.width);
         }
         let a = frame * RATE as usize / 25;
         let b = (frame + len) * RATE as usize / 25;

@@ -143,7 +143,7 @@ impl EnergyHistogram {
             if valley > s.max_valley_ratio * v {
                 continue;
             }
-            if secondary.map_or(true, |(_, best)| v > best) {
+            if secondary.is_none_or(|(_, best)| v > best) {
                 secondary = Some((i, v));
             }
         }
