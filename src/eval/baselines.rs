@@ -10,7 +10,8 @@ use rayon::prelude::*;
 
 /// Static coefficients of a feature frame: E and c1..c12 (indices into the 27-D layout).
 const STATIC: [usize; 13] = [0, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14];
-const CONTEXT: isize = 6;
+/// Context of the ridge baseline, in face frames each side (the issue's +-6).
+pub const RIDGE_CONTEXT: usize = 6;
 
 /// Mean 27-D feature vector of face frame `j`.
 fn face_features(p: &PreparedClip, j: usize) -> [f32; FEATURE_DIMS] {
@@ -177,37 +178,38 @@ impl NearestBaseline {
     }
 }
 
-fn context_vector(p: &PreparedClip, j: usize) -> Vec<f64> {
+fn context_vector(p: &PreparedClip, j: usize, context: usize) -> Vec<f64> {
     let n = p.faces.len() as isize;
-    let mut v = Vec::with_capacity((2 * CONTEXT as usize + 1) * FEATURE_DIMS);
-    for d in -CONTEXT..=CONTEXT {
+    let c = context as isize;
+    let mut v = Vec::with_capacity((2 * context + 1) * FEATURE_DIMS);
+    for d in -c..=c {
         let k = (j as isize + d).clamp(0, n - 1) as usize;
         v.extend(face_features(p, k).iter().map(|&x| x as f64));
     }
     v
 }
 
-/// Ridge regression from the 27-D features of face frames j-6..j+6 to the shape of frame j.
-pub struct RidgeBaseline(LinearMap);
+/// Ridge regression from the 27-D features of face frames j-c..j+c to the shape of frame j.
+pub struct RidgeBaseline(LinearMap, usize);
 
 impl RidgeBaseline {
-    /// Fits on the tracked frames of `train`.
-    pub fn fit(train: &[PreparedClip], lambda: f64) -> Self {
+    /// Fits on the tracked frames of `train` with `context` face frames each side.
+    pub fn fit(train: &[PreparedClip], lambda: f64, context: usize) -> Self {
         let mut xs = Vec::new();
         let mut ys = Vec::new();
         for p in train {
             for j in tracked(p) {
-                xs.push(context_vector(p, j));
+                xs.push(context_vector(p, j, context));
                 ys.push(p.faces[j]);
             }
         }
-        Self(LinearMap::fit(&xs, &ys, lambda))
+        Self(LinearMap::fit(&xs, &ys, lambda), context)
     }
 
     /// Predicts every face frame of `clip`.
     pub fn predict(&self, clip: &PreparedClip) -> Vec<FaceShape> {
         (0..clip.faces.len())
-            .map(|j| self.0.predict(&context_vector(clip, j)))
+            .map(|j| self.0.predict(&context_vector(clip, j, self.1)))
             .collect()
     }
 }

@@ -30,17 +30,20 @@ pub enum EvalMode {
     Nearest,
     /// Baseline: ridge regression with +-6 frames.
     Ridge,
+    /// Diagnostic: the same ridge regression on the frame alone (no context).
+    RidgeNoContext,
 }
 
 impl EvalMode {
     /// Every mode, in report order.
-    pub const ALL: [EvalMode; 6] = [
+    pub const ALL: [EvalMode; 7] = [
         EvalMode::PaperOffline,
         EvalMode::ExactOffline,
         EvalMode::Realtime,
         EvalMode::Energy,
         EvalMode::Nearest,
         EvalMode::Ridge,
+        EvalMode::RidgeNoContext,
     ];
 
     /// Name in reports.
@@ -52,6 +55,7 @@ impl EvalMode {
             EvalMode::Energy => "baseline-energy",
             EvalMode::Nearest => "baseline-nearest",
             EvalMode::Ridge => "baseline-ridge",
+            EvalMode::RidgeNoContext => "ridge-no-context",
         }
     }
 }
@@ -223,7 +227,12 @@ pub fn evaluate(
             .collect::<Result<_, _>>()?;
         let energy = EnergyBaseline::fit(&train_prep);
         let nearest = NearestBaseline::fit(&train_prep, settings.nearest_frames);
-        let ridge = RidgeBaseline::fit(&train_prep, settings.ridge_lambda);
+        let ridge = RidgeBaseline::fit(
+            &train_prep,
+            settings.ridge_lambda,
+            super::baselines::RIDGE_CONTEXT,
+        );
+        let ridge_frame = RidgeBaseline::fit(&train_prep, settings.ridge_lambda, 0);
         let run = |f: &(dyn Fn(&PreparedClip) -> Vec<FaceShape> + Sync)| -> Vec<ClipScore> {
             (0..test.len())
                 .into_par_iter()
@@ -233,6 +242,7 @@ pub fn evaluate(
         per_mode.push((EvalMode::Energy, run(&|p| energy.predict(p))));
         per_mode.push((EvalMode::Nearest, run(&|p| nearest.predict(p))));
         per_mode.push((EvalMode::Ridge, run(&|p| ridge.predict(p))));
+        per_mode.push((EvalMode::RidgeNoContext, run(&|p| ridge_frame.predict(p))));
     }
     Ok(EvalReport {
         summary: per_mode
