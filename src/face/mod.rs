@@ -138,12 +138,12 @@ mod tests {
     #[test]
     fn lip_measures_use_ibug_points() {
         let mut s = FaceShape::default();
-        let i62 = slot_of(62).unwrap();
-        let i66 = slot_of(66).unwrap();
+        let i62 = slot_of(62).expect("animated point");
+        let i66 = slot_of(66).expect("animated point");
         s.xy[2 * i62 + 1] = 0.10;
         s.xy[2 * i66 + 1] = 0.25;
-        let i48 = slot_of(48).unwrap();
-        let i54 = slot_of(54).unwrap();
+        let i48 = slot_of(48).expect("animated point");
+        let i54 = slot_of(54).expect("animated point");
         s.xy[2 * i48] = -0.2;
         s.xy[2 * i54] = 0.3;
         assert!((s.lip_height() - 0.15).abs() < 1e-6);
@@ -156,8 +156,8 @@ mod tests {
         for (i, v) in s.xy.iter_mut().enumerate() {
             *v = i as f32 * 0.5;
         }
-        let bytes = postcard::to_allocvec(&s).unwrap();
-        let back: FaceShape = postcard::from_bytes(&bytes).unwrap();
+        let bytes = postcard::to_allocvec(&s).expect("serialises");
+        let back: FaceShape = postcard::from_bytes(&bytes).expect("deserialises");
         assert_eq!(s, back);
     }
 }

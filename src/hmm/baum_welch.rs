@@ -346,7 +346,7 @@ mod tests {
         for must_end in [false, true] {
             let model = example_model(must_end);
             for obs in [&[0u8, 1, 2, 2][..], &[0, 0, 1, 1, 2, 2], &[2, 1, 0, 2, 1]] {
-                let fast = log_likelihood(&model, obs).unwrap();
+                let fast = log_likelihood(&model, obs).expect("test case");
                 let slow = brute_force_likelihood(&model, obs);
                 assert!((fast - slow).abs() < 1e-10, "{fast} vs {slow}");
             }
@@ -359,7 +359,7 @@ mod tests {
         // P = b0(0) * (1-0.6) * b1(1) * (1-0.3) * b2(2) * (1-0.5) * b3(2)
         let model = example_model(true);
         let expected = 0.7 * 0.4 * 0.8 * 0.7 * 0.4 * 0.5 * 0.9;
-        let ll = log_likelihood(&model, &[0, 1, 2, 2]).unwrap();
+        let ll = log_likelihood(&model, &[0, 1, 2, 2]).expect("test case");
         assert!((ll - f64::ln(expected)).abs() < 1e-12);
     }
 
@@ -376,14 +376,14 @@ mod tests {
             .collect();
         let refs: Vec<&[u8]> = seqs.iter().map(|s| s.as_slice()).collect();
         let mut model =
-            DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true).unwrap();
+            DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true).expect("test case");
         let settings = TrainSettings {
             max_iterations: 50,
             tolerance: 0.0,
             emission_floor: 1e-6,
             emission_prior: 0.0,
         };
-        let report = train(&mut model, &refs, &[1.0 / 3.0; 3], &settings).unwrap();
+        let report = train(&mut model, &refs, &[1.0 / 3.0; 3], &settings).expect("test case");
         assert!(report.final_log_likelihood >= report.initial_log_likelihood);
         assert!(
             model.b(1, 1) > 0.8,
@@ -412,8 +412,8 @@ mod tests {
             emission_floor: 1e-3,
             ..TrainSettings::default()
         };
-        train(&mut model, &refs, &[0.25; 4], &settings).unwrap();
-        let ll = log_likelihood(&model, &[3, 3, 3, 3]).unwrap();
+        train(&mut model, &refs, &[0.25; 4], &settings).expect("test case");
+        let ll = log_likelihood(&model, &[3, 3, 3, 3]).expect("test case");
         assert!(ll.is_finite());
     }
 

@@ -171,7 +171,7 @@ mod tests {
 
     fn shape_with_opening(h: f32) -> FaceShape {
         let mut s = FaceShape::default();
-        s.xy[2 * slot_of(66).unwrap() + 1] = h;
+        s.xy[2 * slot_of(66).expect("animated point") + 1] = h;
         s
     }
 
