@@ -1,31 +1,56 @@
-// AudioWorkletProcessor 'lipsync-processor': hands every render quantum to Rust.
+// AudioWorkletProcessor 'lipsync-processor': hands every render quantum to Rust, both to the
+// 10 ms level meter and to the live lip-sync engine (LiveSynth), and posts faces to the page.
 //
-// The page compiles the wasm module once and passes it in processorOptions.module; the
-// constructor instantiates it synchronously. Per quantum nothing is allocated: the samples are
-// copied into a Float32Array view of the Rust-owned input buffer and Rust is told the length.
-// Levels go to the page in batches through one reused message object (the clone happens inside
-// postMessage). process() never throws: the first error is reported through the port and the
-// processor goes quiet.
+// The page compiles the wasm module once and passes it in processorOptions.module, with the model
+// file's bytes in processorOptions.model (optional: without them only the meter runs). Per
+// quantum nothing is allocated on the Rust side and the JS side reuses its message objects (the
+// clone happens inside postMessage). process() never throws: the first error is reported through
+// the port and the processor goes quiet.
+//
+// Timing: the worklet's only clock is Date.now() (1 ms steps), so the cost is measured over
+// batches of TIMING_QUANTA quanta and divided by the 40 ms face frames the batch covered. The
+// page gets the mean and the 99th percentile of those per-frame costs once a second.
 
 import './polyfill.js';
-import { initSync, LevelMeter } from '../pkg/lipsync_hmm.js';
+import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
 
 /** Levels per message to the page: 5 x 10 ms keeps the meter smooth at 20 messages/s. */
 const LEVELS_PER_MESSAGE = 5;
+/** Quanta per timing batch: 32 x 128 samples = 85 ms at 48 kHz, about two face frames. */
+const TIMING_QUANTA = 32;
+/** Batches kept for the statistics (about 8.5 s at 48 kHz). */
+const TIMING_HISTORY = 100;
+/** Quanta between statistics messages (about one second at 48 kHz). */
+const STATS_QUANTA = 375;
 
 class LipsyncProcessor extends AudioWorkletProcessor {
   constructor(options) {
     super();
     this.failed = false;
     this.meter = null;
+    this.synth = null;
     this.view = null;
+    this.synthView = null;
     this.nextFrame = 0;
     this.batch = new Float32Array(LEVELS_PER_MESSAGE);
     this.batchCount = 0;
     this.message = { type: 'levels', epoch: 0, first: 0, count: 0, levels: this.batch };
+    this.epoch = 0;
+    this.modelBytes = null;
+    this.timing = {
+      costs: new Float64Array(TIMING_HISTORY),
+      sorted: new Float64Array(TIMING_HISTORY),
+      count: 0,
+      batchMs: 0,
+      batchQuanta: 0,
+      batchSamples: 0,
+      quantaSinceStats: 0,
+    };
+    this.statsMessage = { type: 'stats', meanMs: 0, p99Ms: 0, batches: 0, dropped: 0, calibration: 1 };
     this.port.onmessage = (event) => this.onMessage(event.data);
     try {
-      const module = options?.processorOptions?.module;
+      const opts = options?.processorOptions ?? {};
+      const module = opts.module;
       if (!(module instanceof WebAssembly.Module)) {
         throw new TypeError('processorOptions.module must be a compiled WebAssembly.Module');
       }
@@ -34,27 +59,67 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.meter = new LevelMeter(Math.round(sampleRate));
       this.inputPtr = this.meter.input_ptr();
       this.capacity = this.meter.input_capacity();
+      this.stride = faceStride();
+      this.faceRecord = new Float32Array(this.stride);
+      this.faceMessage = {
+        type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, calibration: 1, record: this.faceRecord,
+      };
+      if (opts.model instanceof Uint8Array) {
+        // A bad model leaves the meter running; the page hears about it once.
+        try {
+          this.modelBytes = opts.model;
+          this.configure(opts.calibrateSeconds ?? 0, opts.smooth ?? true);
+        } catch (err) {
+          this.modelBytes = null;
+          this.synth = null;
+          this.port.postMessage({ type: 'model-error', message: err instanceof Error ? err.message : String(err) });
+        }
+      }
       this.refreshView();
-      this.port.postMessage({ type: 'ready', sampleRate, inputCapacity: this.capacity });
+      this.port.postMessage({ type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null });
     } catch (err) {
       this.fail(err, 'constructor');
     }
   }
 
-  /** Memory growth detaches old views; re-create the view only when that happened. */
+  /** (Re)creates the live engine; allocation happens here, never in process(). */
+  configure(calibrateSeconds, smooth) {
+    if (this.synth) this.synth.free();
+    this.synth = null;
+    this.synth = new LiveSynth(this.modelBytes, Math.round(sampleRate), calibrateSeconds, smooth);
+    this.synthPtr = this.synth.input_ptr();
+    this.synthCapacity = this.synth.input_capacity();
+    this.synthView = null;
+    this.refreshView();
+  }
+
+  /** Memory growth detaches old views; re-create them only when that happened. */
   refreshView() {
     if (this.view === null || this.view.buffer !== this.memory.buffer) {
       this.view = new Float32Array(this.memory.buffer, this.inputPtr, this.capacity);
     }
+    if (this.synth && (this.synthView === null || this.synthView.buffer !== this.memory.buffer)) {
+      this.synthView = new Float32Array(this.memory.buffer, this.synthPtr, this.synthCapacity);
+    }
   }
 
   onMessage(data) {
-    if (this.failed || data?.type !== 'reset') return;
+    if (this.failed) return;
     try {
-      this.meter.reset();
-      this.nextFrame = 0;
-      this.batchCount = 0;
-      this.message.epoch = data.epoch;
+      if (data?.type === 'reset') {
+        this.meter.reset();
+        this.nextFrame = 0;
+        this.batchCount = 0;
+        this.epoch = data.epoch;
+        this.message.epoch = data.epoch;
+        this.faceMessage.epoch = data.epoch;
+        if (this.modelBytes && data.calibrateSeconds !== undefined) {
+          this.configure(data.calibrateSeconds, data.smooth ?? true);
+        } else if (this.synth) {
+          this.synth.reset();
+        }
+        this.timing.count = 0;
+      }
     } catch (err) {
       this.fail(err, 'reset');
     }
@@ -64,8 +129,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     if (this.failed) return false;
     try {
       const input = inputs[0];
-      // No source connected: the input has no channels; the meter waits.
-      if (input !== undefined && input.length > 0) this.consume(input[0]);
+      // No source connected: the input has no channels; the engine waits.
+      if (input !== undefined && input.length > 0) {
+        const started = Date.now();
+        this.consume(input[0]);
+        this.account(Date.now() - started, input[0].length);
+      }
     } catch (err) {
       this.fail(err, 'process');
       return false;
@@ -74,13 +143,11 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   }
 
   consume(samples) {
-    if (samples.length <= this.capacity) {
-      this.consumeBlock(samples, samples.length);
-      return;
-    }
-    // Larger-than-buffer quanta (a future render size) go through in buffer-sized pieces.
-    for (let offset = 0; offset < samples.length; offset += this.capacity) {
-      const piece = samples.subarray(offset, Math.min(samples.length, offset + this.capacity));
+    const step = Math.min(this.capacity, this.synth ? this.synthCapacity : this.capacity);
+    for (let offset = 0; offset < samples.length; offset += step) {
+      const piece = offset === 0 && samples.length <= step
+        ? samples
+        : samples.subarray(offset, Math.min(samples.length, offset + step));
       this.consumeBlock(piece, piece.length);
     }
   }
@@ -94,6 +161,66 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.nextFrame++;
       if (this.batchCount === LEVELS_PER_MESSAGE) this.flush();
     }
+    if (this.synth) {
+      this.synthView.set(block);
+      const faces = this.synth.process(length);
+      if (faces > 0) this.postFaces(faces);
+    }
+  }
+
+  postFaces(count) {
+    // A face may have made wasm memory grow in principle; the views are checked first.
+    this.refreshView();
+    const all = new Float32Array(this.memory.buffer, this.synth.faces_ptr(), count * this.stride);
+    for (let i = 0; i < count; i++) {
+      this.faceRecord.set(all.subarray(i * this.stride, (i + 1) * this.stride));
+      const index = this.faceRecord[0];
+      this.faceMessage.index = index;
+      this.faceMessage.time = index * 0.04;
+      this.faceMessage.contextTime = currentTime;
+      this.faceMessage.calibration = this.synth.calibration_progress();
+      this.port.postMessage(this.faceMessage);
+    }
+  }
+
+  /** Adds one quantum's cost to the current batch; closes batches and sends statistics. */
+  account(ms, samples) {
+    const t = this.timing;
+    t.batchMs += ms;
+    t.batchQuanta++;
+    t.batchSamples += samples;
+    if (t.batchQuanta === TIMING_QUANTA) {
+      const frames = t.batchSamples / (0.04 * sampleRate);
+      t.costs[t.count % TIMING_HISTORY] = t.batchMs / frames;
+      t.count++;
+      t.batchMs = 0;
+      t.batchQuanta = 0;
+      t.batchSamples = 0;
+    }
+    t.quantaSinceStats++;
+    if (t.quantaSinceStats >= STATS_QUANTA && t.count > 0) {
+      t.quantaSinceStats = 0;
+      this.sendStats();
+    }
+  }
+
+  sendStats() {
+    const t = this.timing;
+    const n = Math.min(t.count, TIMING_HISTORY);
+    let sum = 0;
+    for (let i = 0; i < n; i++) {
+      t.sorted[i] = t.costs[i];
+      sum += t.costs[i];
+    }
+    const window = t.sorted.subarray(0, n);
+    window.sort();
+    const m = this.statsMessage;
+    m.meanMs = sum / n;
+    m.p99Ms = window[Math.min(n - 1, Math.ceil(0.99 * n) - 1)];
+    m.batches = t.count;
+    m.dropped = this.synth ? this.synth.dropped() : 0;
+    m.calibration = this.synth ? this.synth.calibration_progress() : 1;
+    this.port.postMessage(m);
   }
 
   flush() {
