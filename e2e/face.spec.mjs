@@ -159,24 +159,21 @@ test.describe('on a narrow screen', () => {
   });
 });
 
-test('keyboard only: start the microphone and calibrate the noise floor', async ({ page }) => {
+test('keyboard only: start the microphone, skip calibration, reach the file controls', async ({ page }) => {
   await openPage(page);
   await page.keyboard.press('Tab');
   await expect(page.getByRole('button', { name: 'Start microphone' })).toBeFocused();
   await page.keyboard.press('Enter');
   await expect(page.locator('#status')).toHaveText(/Listening/);
-  await expect(page.getByRole('button', { name: 'Measure silence' })).toBeEnabled();
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeEnabled();
   await page.keyboard.press('Tab');
-  await expect(page.getByRole('button', { name: 'Measure silence' })).toBeFocused();
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeFocused();
   await page.keyboard.press('Enter');
-  await expect(page.locator('#calibration-result')).toHaveText(/Measuring/);
-  await expect(page.locator('#calibration-result')).toHaveText(/Noise floor: -?\d+ dBFS/, { timeout: 10_000 });
-  const calibration = await page.evaluate(() => window.lipsync.calibration);
-  // 2 s of 10 ms levels, give or take the timer and a message in flight.
-  expect(calibration.frames).toBeGreaterThan(170);
-  expect(calibration.frames).toBeLessThan(230);
-  expect(calibration.noiseFloorDb).toBeGreaterThanOrEqual(-60);
-  expect(calibration.noiseFloorDb).toBeLessThan(0);
+  await expect(page.locator('#calibration-result')).toHaveText(/Skipped/);
   await page.keyboard.press('Tab');
   await expect(page.getByLabel(/Drop an audio file/)).toBeFocused();
+  await page.keyboard.press('Tab');
+  await expect(page.getByLabel('Algorithm')).toBeFocused();
+  await page.keyboard.press('ArrowDown');
+  await expect(page.getByLabel('Algorithm')).toHaveValue('paper');
 });

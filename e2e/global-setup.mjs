@@ -1,8 +1,11 @@
 // Makes the test speech before the browser starts (the fake microphone reads it at launch).
 import { makeSpeechWav, readWav } from './support/audio.mjs';
+import { buildCli, CLI } from './support/cli.mjs';
 
 export default function globalSetup() {
   const path = makeSpeechWav();
   const { rate, samples } = readWav(path);
+  buildCli();
+  console.log(`e2e: release CLI ${CLI}`);
   console.log(`e2e: test speech ${path} (${(samples.length / rate).toFixed(2)} s at ${rate} Hz)`);
 }

@@ -1,0 +1,251 @@
+// The lip-sync app: model loading, live lip sync from the (fake) microphone, file mode against
+// the command line, exports, errors that leave the page working, and the screenshot for the docs.
+import { expect, test } from '@playwright/test';
+import { copyFileSync, readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
+import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
+
+function watchConsole(page) {
+  const problems = [];
+  page.on('console', (msg) => {
+    if (msg.type() === 'error') problems.push(msg.text());
+  });
+  page.on('pageerror', (err) => problems.push(String(err)));
+  return problems;
+}
+
+async function openPage(page) {
+  await page.goto('/');
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+}
+
+async function openWav(page) {
+  await page.locator('#file-input').setInputFiles(SPEECH_WAV);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
+}
+
+/** Mean RGB of the mouth region of the face canvas, as a small signature. */
+async function mouthSignature(page) {
+  return page.evaluate(async () => {
+    const { faceLayout } = await import('/face.js');
+    const canvas = document.getElementById('stage');
+    const { cx, cy, scale } = faceLayout(canvas.width, canvas.height);
+    const copy = document.createElement('canvas');
+    copy.width = canvas.width;
+    copy.height = canvas.height;
+    const ctx = copy.getContext('2d');
+    ctx.drawImage(canvas, 0, 0);
+    const w = Math.round(0.9 * scale);
+    const h = Math.round(0.6 * scale);
+    const { data } = ctx.getImageData(Math.round(cx - 0.45 * scale), Math.round(cy + 0.5 * scale), w, h);
+    let dark = 0;
+    for (let i = 0; i < data.length; i += 4) if (data[i] + data[i + 1] + data[i + 2] < 200) dark++;
+    return dark / (w * h);
+  });
+}
+
+test('the page and the model load without console errors', async ({ page }) => {
+  const problems = watchConsole(page);
+  await openPage(page);
+  await expect(page.locator('#file-input')).toBeEnabled();
+  await expect(page.locator('#model-status')).toHaveText('');
+  expect(await page.evaluate(() => window.lipsync.modelError)).toBeNull();
+  expect(problems).toEqual([]);
+});
+
+test('microphone: calibration, 25 faces per second, closed mouth in silence, open in speech', async ({ page }) => {
+  test.setTimeout(90_000);
+  const problems = watchConsole(page);
+  await openPage(page);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  await expect(page.locator('#calibration-result')).toHaveText(/Calibrating/);
+  await expect(page.locator('#calibration-result')).toHaveText('Calibrated.', { timeout: 20_000 });
+  await expect(page.locator('#latency')).toHaveText(/ms per 40 ms frame/, { timeout: 10_000 });
+
+  // One loop of the file (about 10 s), sampling the mouth region meanwhile.
+  const start = await page.evaluate(() => ({ faces: window.lipsync.liveFaces.length, at: performance.now() }));
+  const signatures = [];
+  for (let i = 0; i < 40; i++) {
+    signatures.push(await mouthSignature(page));
+    await page.waitForTimeout(250);
+  }
+  const run = await page.evaluate(() => ({
+    faces: window.lipsync.liveFaces,
+    levels: window.lipsync.levels(),
+    at: performance.now(),
+    stats: window.lipsync.stats,
+    errors: window.lipsync.errors,
+  }));
+  const faces = run.faces.slice(start.faces);
+  const seconds = (run.at - start.at) / 1000;
+  const rate = faces.length / seconds;
+  // Face k covers levels 4k..4k+3 (both tracks restart at the same quantum).
+  const db = (rms) => (rms > 0 ? 20 * Math.log10(rms) : -120);
+  const silent = [];
+  const speech = [];
+  for (const f of faces) {
+    const levels = run.levels.slice(4 * f.index, 4 * f.index + 4);
+    if (levels.length < 4) continue;
+    const level = db(Math.max(...levels));
+    if (level < -55) silent.push(f.lipHeight);
+    else if (level > -30) speech.push(f.lipHeight);
+  }
+  const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
+  console.log(
+    `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
+      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.meanMs.toFixed(3)} ms ` +
+      `per frame mean, p99 ${run.stats.p99Ms.toFixed(2)} ms over ${run.stats.batches} batches`,
+  );
+  expect(run.errors).toEqual([]);
+  expect(problems).toEqual([]);
+  expect(rate).toBeGreaterThan(24);
+  expect(rate).toBeLessThan(26);
+  // Consecutive indices: nothing lost in the port.
+  expect(faces.at(-1).index - faces[0].index + 1).toBe(faces.length);
+  expect(silent.length).toBeGreaterThan(20);
+  expect(speech.length).toBeGreaterThan(50);
+  expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
+  expect(run.stats.dropped).toBe(0);
+  expect(run.stats.meanMs).toBeLessThan(40);
+  // The mouth moved while speaking.
+  expect(Math.max(...signatures) - Math.min(...signatures)).toBeGreaterThan(0.01);
+});
+
+test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
+  await openPage(page);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeEnabled();
+  await page.getByRole('button', { name: 'Skip calibration' }).click();
+  await expect(page.locator('#calibration-result')).toHaveText(/Skipped/);
+  const before = await page.evaluate(() => window.lipsync.liveFaces.length);
+  await page.waitForTimeout(1500);
+  const after = await page.evaluate(() => window.lipsync.liveFaces.length);
+  expect(after - before).toBeGreaterThan(30);
+});
+
+test('file mode: a dropped WAV gives the command line track; exports download and parse', async ({ page }) => {
+  test.setTimeout(90_000);
+  const cli = parseCsv(cliSynth(SPEECH_WAV));
+  await openPage(page);
+  // A real drop event carrying the file.
+  const base64 = readFileSync(SPEECH_WAV).toString('base64');
+  await page.evaluate((b64) => {
+    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const dt = new DataTransfer();
+    dt.items.add(new File([bytes], 'speech.wav', { type: 'audio/wav' }));
+    document.getElementById('drop-zone').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+  }, base64);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
+  const info = await page.evaluate(() => window.lipsync.file);
+  console.log(`file: ${info.faces} faces of ${info.duration.toFixed(2)} s in ${info.ms.toFixed(0)} ms = ${info.speed.toFixed(0)}x real time (${info.decoder})`);
+  expect(info.decoder).toBe('rust-wav');
+  const web = parseCsv(info.csv);
+  expect(web.rows.length).toBe(cli.rows.length);
+  expect(maxCsvDifference(web, cli)).toBeLessThanOrEqual(1e-6);
+
+  const [csvDownload] = await Promise.all([page.waitForEvent('download'), page.getByRole('button', { name: 'Export CSV' }).click()]);
+  const csvPath = join(ARTIFACTS, 'export.csv');
+  await csvDownload.saveAs(csvPath);
+  expect(maxCsvDifference(parseCsv(readFileSync(csvPath, 'utf8')), cli)).toBeLessThanOrEqual(1e-6);
+
+  const [jsonDownload] = await Promise.all([page.waitForEvent('download'), page.getByRole('button', { name: 'Export JSON' }).click()]);
+  const jsonPath = join(ARTIFACTS, 'export.json');
+  await jsonDownload.saveAs(jsonPath);
+  const json = JSON.parse(readFileSync(jsonPath, 'utf8'));
+  expect(json.faces.length).toBe(cli.rows.length);
+  const heightColumn = cli.header.indexOf('lip_height');
+  json.faces.forEach((f, i) => {
+    expect(f.shape.length).toBe(54);
+    expect(Math.abs(f.lipHeight - cli.rows[i][heightColumn])).toBeLessThanOrEqual(1e-6);
+  });
+});
+
+test('file mode: the real-time algorithm runs on the same file and matches --realtime', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await openWav(page);
+  const exact = await page.evaluate(() => window.lipsync.file);
+  await page.getByLabel('Algorithm').selectOption('realtime');
+  await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav/, { timeout: 30_000 });
+  const realtime = await page.evaluate(() => window.lipsync.file);
+  expect(realtime.mode).toBe('realtime');
+  expect(Math.abs(realtime.faces - exact.faces)).toBeLessThanOrEqual(1);
+  expect(realtime.csv).not.toBe(exact.csv);
+  const cli = parseCsv(cliSynth(SPEECH_WAV, ['--realtime']));
+  console.log(`realtime vs CLI --realtime: max difference ${maxCsvDifference(parseCsv(realtime.csv), cli)}`);
+  expect(maxCsvDifference(parseCsv(realtime.csv), cli)).toBeLessThanOrEqual(1e-6);
+  await page.getByLabel('Algorithm').selectOption('paper');
+  await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav.*faces/, { timeout: 30_000 });
+  expect(await page.evaluate(() => window.lipsync.file.mode)).toBe('paper');
+});
+
+test('playback: pause, seek and the face follows the track at the audio clock', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await openWav(page);
+  await page.getByRole('button', { name: 'Pause' }).click();
+  await expect(page.locator('#status')).toHaveText(/Paused/);
+  // Seek to the widest-open frame: the drawn shape is that frame's (between frame centres).
+  const target = await page.evaluate(() => {
+    const rows = window.lipsync.file.csv.trim().split('\n').slice(1).map((l) => l.split(','));
+    return rows.reduce((best, r, i) => (Number(r[56]) > best.h ? { i, h: Number(r[56]) } : best), { i: 0, h: -1 });
+  });
+  const seconds = target.i * 0.04 + 0.02;
+  await page.locator('#seek').fill(String(seconds));
+  await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
+  const open = await mouthSignature(page);
+  await page.locator('#seek').fill('0.3');
+  await expect(page.locator('#position')).toHaveText('0.30 s');
+  const closed = await mouthSignature(page);
+  expect(open).toBeGreaterThan(closed + 0.01);
+  // Back to the open frame for the docs' screenshot.
+  await page.locator('#seek').fill(String(seconds));
+  await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
+  await page.waitForTimeout(100);
+  const shot = join(REPO_ROOT, 'test-results', 'screenshot-open-mouth.png');
+  await page.screenshot({ path: shot, fullPage: true });
+  copyFileSync(shot, join(REPO_ROOT, 'docs', 'screenshot.png'));
+  await page.getByRole('button', { name: 'Play' }).click();
+  await expect(page.locator('#status')).toHaveText(/Playing/);
+});
+
+test('the eyes blink within 10 s', async ({ page }) => {
+  await openPage(page);
+  await expect.poll(() => page.evaluate(() => window.lipsync.eyes.blinks), { timeout: 10_000 }).toBeGreaterThan(0);
+});
+
+test('a non-audio file shows an error and the page keeps working', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await page.locator('#file-input').setInputFiles({ name: 'notes.txt', mimeType: 'text/plain', buffer: Buffer.from('not audio at all\n'.repeat(50)) });
+  await expect(page.locator('#status')).toHaveText(/Could not open notes\.txt/, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  await openWav(page);
+});
+
+test('a corrupt model shows an error; the microphone and meter still work', async ({ page }) => {
+  const problems = watchConsole(page);
+  await page.route('**/models/default.lsm', async (route) => {
+    const real = readFileSync(join(REPO_ROOT, 'models', 'default.lsm'));
+    const broken = Buffer.from(real);
+    for (let i = 64; i < broken.length; i += 97) broken[i] ^= 0x5a;
+    await route.fulfill({ status: 200, contentType: 'application/octet-stream', body: broken });
+  });
+  await page.goto('/');
+  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+  console.log(`corrupt model: ${await page.locator('#model-status').textContent()}`);
+  await expect(page.locator('#status')).toHaveText(/Ready \(level meter only\)/);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  await expect.poll(() => page.evaluate(() => window.lipsync.levels().length), { timeout: 10_000 }).toBeGreaterThan(100);
+  expect(problems).toEqual([]);
+});
+
+test('a model file that is not a model says so', async ({ page }) => {
+  await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: 'hello, not a model' }));
+  await page.goto('/');
+  await expect(page.locator('#model-status')).toHaveText(/Model error/, { timeout: 20_000 });
+  await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
+});
