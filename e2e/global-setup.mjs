@@ -5,7 +5,8 @@ import { buildCli, CLI } from './support/cli.mjs';
 export default function globalSetup() {
   const path = makeSpeechWav();
   const { rate, samples } = readWav(path);
-  buildCli();
+  // LIPSYNC_E2E_NO_CLI_BUILD=1 skips the build when target/release/lipsync is known to be fresh.
+  if (!process.env.LIPSYNC_E2E_NO_CLI_BUILD) buildCli();
   console.log(`e2e: release CLI ${CLI}`);
   console.log(`e2e: test speech ${path} (${(samples.length / rate).toFixed(2)} s at ${rate} Hz)`);
 }

@@ -44,6 +44,7 @@ let mic = null;
 const live = { prev: null, cur: null, arrivedAt: 0 };
 /** The synthesised file: result, playback state. */
 let file = null;
+let calibrationSkipped = false;
 
 /** Read-only view of the page state for tests and debugging. */
 const debug = {
@@ -118,7 +119,8 @@ function onLiveFace(face) {
 function showCalibration(progress) {
   debug.calibration = progress;
   el.calProgress.value = progress;
-  const text = progress >= 1 ? 'Calibrated.' : `Calibrating… ${Math.round(progress * 100)} %`;
+  const done = calibrationSkipped ? 'Skipped: adapting continuously.' : 'Calibrated.';
+  const text = progress >= 1 ? done : `Calibrating… ${Math.round(progress * 100)} %`;
   if (el.calResult.textContent !== text) el.calResult.textContent = text;
   el.skip.disabled = progress >= 1 || debug.state !== 'mic';
 }
@@ -149,6 +151,7 @@ async function toggleMic() {
     live.prev = live.cur = null;
     shapeOverride = null;
     debug.state = 'mic';
+    calibrationSkipped = false;
     lipSync.reset({ calibrateSeconds: lipSync.hasModel ? CALIBRATE_SECONDS : undefined });
     source.connect(lipSync.input);
     el.mic.setAttribute('aria-pressed', 'true');
@@ -181,8 +184,8 @@ function skipCalibration() {
   if (!mic || !lipSync?.hasModel) return;
   lipSync.reset({ calibrateSeconds: 0 });
   live.prev = live.cur = null;
+  calibrationSkipped = true;
   showCalibration(1);
-  el.calResult.textContent = 'Skipped: adapting continuously.';
   setStatus('Calibration skipped: the means adapt to your voice as you speak.');
 }
 
