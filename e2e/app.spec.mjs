@@ -243,9 +243,21 @@ test('a corrupt model shows an error; the microphone and meter still work', asyn
   expect(problems).toEqual([]);
 });
 
-test('a model file that is not a model says so', async ({ page }) => {
-  await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: 'hello, not a model' }));
-  await page.goto('/');
-  await expect(page.locator('#model-status')).toHaveText(/Model error/, { timeout: 20_000 });
-  await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
-});
+const BAD_MODELS = {
+  'not a model': () => Buffer.from('hello, not a model'),
+  'a newer format version': () => {
+    const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
+    bytes.writeUInt16LE(99, 4);
+    return bytes;
+  },
+  truncated: () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+};
+for (const [kind, make] of Object.entries(BAD_MODELS)) {
+  test(`a model file that is ${kind} says so`, async ({ page }) => {
+    await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: make() }));
+    await page.goto('/');
+    await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+    console.log(`${kind}: ${await page.locator('#model-status').textContent()}`);
+    await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
+  });
+}
