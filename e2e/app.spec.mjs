@@ -25,7 +25,7 @@ async function openWav(page) {
   await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
 }
 
-/** Mean RGB of the mouth region of the face canvas, as a small signature. */
+/** Fraction of the mouth region of the face canvas showing the open mouth's interior. */
 async function mouthSignature(page) {
   return page.evaluate(async () => {
     const { faceLayout } = await import('/face.js');
@@ -39,9 +39,12 @@ async function mouthSignature(page) {
     const w = Math.round(0.9 * scale);
     const h = Math.round(0.6 * scale);
     const { data } = ctx.getImageData(Math.round(cx - 0.45 * scale), Math.round(cy + 0.5 * scale), w, h);
-    let dark = 0;
-    for (let i = 0; i < data.length; i += 4) if (data[i] + data[i + 1] + data[i + 2] < 200) dark++;
-    return dark / (w * h);
+    // Pixels of the mouth interior colour (face.js COLOURS.mouth, #3a0f16).
+    let interior = 0;
+    for (let i = 0; i < data.length; i += 4) {
+      if (Math.abs(data[i] - 0x3a) + Math.abs(data[i + 1] - 0x0f) + Math.abs(data[i + 2] - 0x16) < 30) interior++;
+    }
+    return interior / (w * h);
   });
 }
 
@@ -79,8 +82,9 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
     errors: window.lipsync.errors,
   }));
   const faces = run.faces.slice(start.faces);
-  const seconds = (run.at - start.at) / 1000;
-  const rate = faces.length / seconds;
+  // Faces arrive in render-quantum bursts: the rate is taken between the first and last arrival.
+  const seconds = (faces.at(-1).at - faces[0].at) / 1000;
+  const rate = (faces.length - 1) / seconds;
   // Face k covers levels 4k..4k+3 (both tracks restart at the same quantum).
   const db = (rms) => (rms > 0 ? 20 * Math.log10(rms) : -120);
   const silent = [];
@@ -110,7 +114,8 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(run.stats.dropped).toBe(0);
   expect(run.stats.meanMs).toBeLessThan(40);
   // The mouth moved while speaking.
-  expect(Math.max(...signatures) - Math.min(...signatures)).toBeGreaterThan(0.01);
+  expect(Math.max(...signatures)).toBeGreaterThan(0.005);
+  expect(Math.min(...signatures)).toBeLessThan(Math.max(...signatures) * 0.2);
 });
 
 test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
@@ -167,6 +172,7 @@ test('file mode: the real-time algorithm runs on the same file and matches --rea
   await openPage(page);
   await openWav(page);
   const exact = await page.evaluate(() => window.lipsync.file);
+  await page.getByRole('button', { name: 'Pause' }).click();
   await page.getByLabel('Algorithm').selectOption('realtime');
   await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav/, { timeout: 30_000 });
   const realtime = await page.evaluate(() => window.lipsync.file);
@@ -199,7 +205,9 @@ test('playback: pause, seek and the face follows the track at the audio clock', 
   await page.locator('#seek').fill('0.3');
   await expect(page.locator('#position')).toHaveText('0.30 s');
   const closed = await mouthSignature(page);
-  expect(open).toBeGreaterThan(closed + 0.01);
+  console.log(`mouth interior: open frame ${open.toFixed(4)}, at 0.3 s ${closed.toFixed(4)}`);
+  expect(open).toBeGreaterThan(0.01);
+  expect(closed).toBeLessThan(open * 0.2);
   // Back to the open frame for the docs' screenshot.
   await page.locator('#seek').fill(String(seconds));
   await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
