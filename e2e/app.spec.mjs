@@ -102,12 +102,19 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
       `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.meanMs.toFixed(3)} ms ` +
       `per frame mean, p99 ${run.stats.p99Ms.toFixed(2)} ms over ${run.stats.batches} batches`,
   );
+  const gaps = faces.slice(1).map((f, i) => f.index - faces[i].index).filter((d) => d !== 1);
+  const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
+  console.log(`mic: index gaps ${JSON.stringify(gaps.slice(0, 10))}; audio clock ${audioSeconds.toFixed(2)} s for ${faces.length} faces`);
+  expect(gaps).toEqual([]);
   expect(run.errors).toEqual([]);
   expect(problems).toEqual([]);
-  expect(rate).toBeGreaterThan(24);
+  // 25 +- 1 per second of the audio clock. The wall clock sees fewer when the render thread
+  // starves (this 2-core machine runs other builds): it only has to be close.
+  const audioRate = (faces.length - 1) / audioSeconds;
+  expect(audioRate).toBeGreaterThan(24);
+  expect(audioRate).toBeLessThan(26);
+  expect(rate).toBeGreaterThan(22);
   expect(rate).toBeLessThan(26);
-  // Consecutive indices: nothing lost in the port.
-  expect(faces.at(-1).index - faces[0].index + 1).toBe(faces.length);
   expect(silent.length).toBeGreaterThan(20);
   expect(speech.length).toBeGreaterThan(50);
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));

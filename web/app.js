@@ -111,7 +111,7 @@ function onLiveFace(face) {
   live.prev = live.cur ?? face;
   live.cur = face;
   live.arrivedAt = performance.now();
-  debug.liveFaces.push({ index: face.index, lipHeight: face.lipHeight, source: face.source, at: live.arrivedAt });
+  debug.liveFaces.push({ index: face.index, lipHeight: face.lipHeight, source: face.source, at: live.arrivedAt, contextTime: face.contextTime });
   if (debug.liveFaces.length > 3000) debug.liveFaces.splice(0, 1000);
   showCalibration(face.calibration);
 }
@@ -300,6 +300,7 @@ function seek(seconds) {
   if (playing) pause();
   file.offset = Math.max(0, Math.min(file.buffer.duration, seconds));
   if (playing) play();
+  else setStatus(`Paused ${file.name} at ${file.offset.toFixed(2)} s.`);
 }
 
 /** The file's face at `seconds`, interpolated between the centres of neighbouring frames. */
