@@ -1,6 +1,7 @@
 // The lip-sync app: model loading, live lip sync from the (fake) microphone, file mode against
 // the command line, exports, errors that leave the page working, and the screenshot for the docs.
 import { expect, test } from '@playwright/test';
+import { execFileSync } from 'node:child_process';
 import { copyFileSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
@@ -192,6 +193,38 @@ test('file mode: the real-time algorithm runs on the same file and matches --rea
   await page.getByLabel('Algorithm').selectOption('paper');
   await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav.*faces/, { timeout: 30_000 });
   expect(await page.evaluate(() => window.lipsync.file.mode)).toBe('paper');
+});
+
+test('file mode: a FLAC file is decoded by the browser and gives a similar track', async ({ page }) => {
+  test.setTimeout(90_000);
+  const flac = join(ARTIFACTS, 'speech.flac');
+  execFileSync('sox', [SPEECH_WAV, flac]);
+  await openPage(page);
+  await openWav(page);
+  const wav = await page.evaluate(() => window.lipsync.file);
+  await page.locator('#file-input').setInputFiles(flac);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.flac/, { timeout: 30_000 });
+  const other = await page.evaluate(() => window.lipsync.file);
+  expect(other.decoder).toBe('browser');
+  const heights = (csv) => parseCsv(csv).rows.map((r) => r[56]);
+  const a = heights(wav.csv);
+  const b = heights(other.csv);
+  expect(Math.abs(a.length - b.length)).toBeLessThanOrEqual(1);
+  const n = Math.min(a.length, b.length);
+  const mean = (xs) => xs.reduce((s, x) => s + x, 0) / xs.length;
+  const ma = mean(a.slice(0, n));
+  const mb = mean(b.slice(0, n));
+  let sab = 0;
+  let saa = 0;
+  let sbb = 0;
+  for (let i = 0; i < n; i++) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) ** 2;
+    sbb += (b[i] - mb) ** 2;
+  }
+  const r = sab / Math.sqrt(saa * sbb);
+  console.log(`flac (browser decode, resampled to the context rate) vs wav: lip height r = ${r.toFixed(3)}`);
+  expect(r).toBeGreaterThan(0.8);
 });
 
 test('playback: pause, seek and the face follows the track at the audio clock', async ({ page }) => {

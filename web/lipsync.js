@@ -169,7 +169,7 @@ export class OfflineSynthesizer {
   static async create(model, wasmUrl = DEFAULT_WASM_URL) {
     const worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
     const bytes = new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength).slice();
-    const info = await new Promise((resolve, reject) => {
+    const ready = new Promise((resolve, reject) => {
       worker.onmessage = ({ data }) => {
         if (data.type === 'ready') resolve(data);
         else if (data.type === 'init-error') reject(new Error(`the model cannot be used: ${data.message}`));
@@ -177,8 +177,12 @@ export class OfflineSynthesizer {
       worker.onerror = (event) => reject(new Error(`the synthesis worker failed to start: ${event.message}`));
       worker.postMessage({ type: 'init', wasmUrl: String(wasmUrl), model: bytes }, [bytes.buffer]);
     });
-    if (!info) worker.terminate();
-    return new OfflineSynthesizer(worker, info);
+    try {
+      return new OfflineSynthesizer(worker, await ready);
+    } catch (err) {
+      worker.terminate();
+      throw err;
+    }
   }
 
   constructor(worker, info) {
