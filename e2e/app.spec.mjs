@@ -309,3 +309,17 @@ for (const [kind, make] of Object.entries(BAD_MODELS)) {
     await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
   });
 }
+
+for (const [name, pattern] of [['NotAllowedError', /permission was denied/], ['NotFoundError', /No microphone was found/]]) {
+  test(`microphone ${name} gives a clear message and the page keeps working`, async ({ page }) => {
+    // The fake media flags always grant a device, so the browser's refusal is simulated.
+    await page.addInitScript((errorName) => {
+      navigator.mediaDevices.getUserMedia = () => Promise.reject(new DOMException('refused', errorName));
+    }, name);
+    await openPage(page);
+    await page.getByRole('button', { name: 'Start microphone' }).click();
+    await expect(page.locator('#status')).toHaveText(pattern);
+    await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
+    await openWav(page);
+  });
+}
