@@ -1,6 +1,6 @@
 // The native command line, for comparing the page's face tracks with `lipsync synth`.
 import { execFileSync } from 'node:child_process';
-import { existsSync, readFileSync } from 'node:fs';
+import { existsSync, readFileSync, rmSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { ARTIFACTS } from './audio.mjs';
 
@@ -18,7 +18,9 @@ export function buildCli() {
 export function cliSynth(wav, extra = []) {
   const out = join(ARTIFACTS, `cli-${Date.now()}.csv`);
   execFileSync(CLI, ['synth', wav, '--model', MODEL, '--out', out, ...extra], { stdio: ['ignore', 'ignore', 'pipe'] });
-  return readFileSync(out, 'utf8');
+  const text = readFileSync(out, 'utf8');
+  rmSync(out);
+  return text;
 }
 
 /** CSV text to {header, rows: number[][]} (non-numeric cells kept as strings). */
