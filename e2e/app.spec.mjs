@@ -140,7 +140,8 @@ test('microphone: skipping calibration switches to adaptive means', async ({ pag
 
 test('file mode: a dropped WAV gives the command line track; exports download and parse', async ({ page }) => {
   test.setTimeout(90_000);
-  const cli = parseCsv(cliSynth(SPEECH_WAV));
+  const cliText = cliSynth(SPEECH_WAV);
+  const cli = parseCsv(cliText);
   await openPage(page);
   // A real drop event carrying the file.
   const base64 = readFileSync(SPEECH_WAV).toString('base64');
@@ -162,6 +163,8 @@ test('file mode: a dropped WAV gives the command line track; exports download an
   const csvPath = join(ARTIFACTS, 'export.csv');
   await csvDownload.saveAs(csvPath);
   expect(maxCsvDifference(parseCsv(readFileSync(csvPath, 'utf8')), cli)).toBeLessThanOrEqual(1e-6);
+  // Same decoder, same engine, same formatting: the very same bytes.
+  expect(readFileSync(csvPath, 'utf8')).toBe(cliText);
 
   const [jsonDownload] = await Promise.all([page.waitForEvent('download'), page.getByRole('button', { name: 'Export JSON' }).click()]);
   const jsonPath = join(ARTIFACTS, 'export.json');
