@@ -1,0 +1,328 @@
+// The lip-sync app: model loading, live lip sync from the (fake) microphone, file mode against
+// the command line, exports, errors that leave the page working, and the screenshot for the docs.
+import { expect, test } from '@playwright/test';
+import { execFileSync } from 'node:child_process';
+import { copyFileSync, readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
+import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
+
+function watchConsole(page) {
+  const problems = [];
+  page.on('console', (msg) => {
+    if (msg.type() === 'error') problems.push(msg.text());
+  });
+  page.on('pageerror', (err) => problems.push(String(err)));
+  return problems;
+}
+
+async function openPage(page) {
+  await page.goto('/');
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+}
+
+async function openWav(page) {
+  await page.locator('#file-input').setInputFiles(SPEECH_WAV);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
+}
+
+/** Fraction of the mouth region of the face canvas showing the open mouth's interior. */
+async function mouthSignature(page) {
+  return page.evaluate(async () => {
+    const { faceLayout } = await import('/face.js');
+    const canvas = document.getElementById('stage');
+    const { cx, cy, scale } = faceLayout(canvas.width, canvas.height);
+    const copy = document.createElement('canvas');
+    copy.width = canvas.width;
+    copy.height = canvas.height;
+    const ctx = copy.getContext('2d');
+    ctx.drawImage(canvas, 0, 0);
+    const w = Math.round(0.9 * scale);
+    const h = Math.round(0.6 * scale);
+    const { data } = ctx.getImageData(Math.round(cx - 0.45 * scale), Math.round(cy + 0.5 * scale), w, h);
+    // Pixels of the mouth interior colour (face.js COLOURS.mouth, #3a0f16).
+    let interior = 0;
+    for (let i = 0; i < data.length; i += 4) {
+      if (Math.abs(data[i] - 0x3a) + Math.abs(data[i + 1] - 0x0f) + Math.abs(data[i + 2] - 0x16) < 30) interior++;
+    }
+    return interior / (w * h);
+  });
+}
+
+test('the page and the model load without console errors', async ({ page }) => {
+  const problems = watchConsole(page);
+  await openPage(page);
+  await expect(page.locator('#file-input')).toBeEnabled();
+  await expect(page.locator('#model-status')).toHaveText('');
+  expect(await page.evaluate(() => window.lipsync.modelError)).toBeNull();
+  expect(problems).toEqual([]);
+});
+
+test('microphone: calibration, 25 faces per second, closed mouth in silence, open in speech', async ({ page }) => {
+  test.setTimeout(90_000);
+  const problems = watchConsole(page);
+  await openPage(page);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  await expect(page.locator('#calibration-result')).toHaveText(/Calibrating/);
+  await expect(page.locator('#calibration-result')).toHaveText('Calibrated.', { timeout: 20_000 });
+  await expect(page.locator('#latency')).toHaveText(/ms per 40 ms frame/, { timeout: 10_000 });
+
+  // One loop of the file (about 10 s), sampling the mouth region meanwhile.
+  const start = await page.evaluate(() => ({ faces: window.lipsync.liveFaces.length, at: performance.now() }));
+  const signatures = [];
+  for (let i = 0; i < 40; i++) {
+    signatures.push(await mouthSignature(page));
+    await page.waitForTimeout(250);
+  }
+  const run = await page.evaluate(() => ({
+    faces: window.lipsync.liveFaces,
+    levels: window.lipsync.levels(),
+    at: performance.now(),
+    stats: window.lipsync.stats,
+    errors: window.lipsync.errors,
+  }));
+  const faces = run.faces.slice(start.faces);
+  // Faces arrive in render-quantum bursts: the rate is taken between the first and last arrival.
+  const seconds = (faces.at(-1).at - faces[0].at) / 1000;
+  const rate = (faces.length - 1) / seconds;
+  // Face k covers levels 4k..4k+3 (both tracks restart at the same quantum).
+  const db = (rms) => (rms > 0 ? 20 * Math.log10(rms) : -120);
+  const silent = [];
+  const speech = [];
+  for (const f of faces) {
+    const levels = run.levels.slice(4 * f.index, 4 * f.index + 4);
+    if (levels.length < 4) continue;
+    const level = db(Math.max(...levels));
+    if (level < -55) silent.push(f.lipHeight);
+    else if (level > -30) speech.push(f.lipHeight);
+  }
+  const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
+  console.log(
+    `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
+      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.meanMs.toFixed(3)} ms ` +
+      `per frame mean, p99 ${run.stats.p99Ms.toFixed(2)} ms over ${run.stats.batches} batches`,
+  );
+  const gaps = faces.slice(1).map((f, i) => f.index - faces[i].index).filter((d) => d !== 1);
+  const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
+  console.log(`mic: index gaps ${JSON.stringify(gaps.slice(0, 10))}; audio clock ${audioSeconds.toFixed(2)} s for ${faces.length} faces`);
+  expect(gaps).toEqual([]);
+  expect(run.errors).toEqual([]);
+  expect(problems).toEqual([]);
+  // 25 +- 1 per second of the audio clock. The wall clock sees fewer when the render thread
+  // starves (this 2-core machine runs other builds): it only has to be close.
+  const audioRate = (faces.length - 1) / audioSeconds;
+  expect(audioRate).toBeGreaterThan(24);
+  expect(audioRate).toBeLessThan(26);
+  expect(rate).toBeGreaterThan(22);
+  expect(rate).toBeLessThan(26);
+  expect(silent.length).toBeGreaterThan(20);
+  expect(speech.length).toBeGreaterThan(50);
+  expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
+  expect(run.stats.dropped).toBe(0);
+  expect(run.stats.meanMs).toBeLessThan(40);
+  // The mouth moved while speaking.
+  expect(Math.max(...signatures)).toBeGreaterThan(0.005);
+  expect(Math.min(...signatures)).toBeLessThan(Math.max(...signatures) * 0.2);
+});
+
+test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
+  await openPage(page);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeEnabled();
+  await page.getByRole('button', { name: 'Skip calibration' }).click();
+  await expect(page.locator('#calibration-result')).toHaveText(/Skipped/);
+  const before = await page.evaluate(() => window.lipsync.liveFaces.length);
+  await page.waitForTimeout(1500);
+  const after = await page.evaluate(() => window.lipsync.liveFaces.length);
+  expect(after - before).toBeGreaterThan(30);
+});
+
+test('file mode: a dropped WAV gives the command line track; exports download and parse', async ({ page }) => {
+  test.setTimeout(90_000);
+  const cliText = cliSynth(SPEECH_WAV);
+  const cli = parseCsv(cliText);
+  await openPage(page);
+  // A real drop event carrying the file.
+  const base64 = readFileSync(SPEECH_WAV).toString('base64');
+  await page.evaluate((b64) => {
+    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const dt = new DataTransfer();
+    dt.items.add(new File([bytes], 'speech.wav', { type: 'audio/wav' }));
+    document.getElementById('drop-zone').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+  }, base64);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
+  const info = await page.evaluate(() => window.lipsync.file);
+  console.log(`file: ${info.faces} faces of ${info.duration.toFixed(2)} s in ${info.ms.toFixed(0)} ms = ${info.speed.toFixed(0)}x real time (${info.decoder})`);
+  expect(info.decoder).toBe('rust-wav');
+  const web = parseCsv(info.csv);
+  expect(web.rows.length).toBe(cli.rows.length);
+  expect(maxCsvDifference(web, cli)).toBeLessThanOrEqual(1e-6);
+
+  const [csvDownload] = await Promise.all([page.waitForEvent('download'), page.getByRole('button', { name: 'Export CSV' }).click()]);
+  const csvPath = join(ARTIFACTS, 'export.csv');
+  await csvDownload.saveAs(csvPath);
+  expect(maxCsvDifference(parseCsv(readFileSync(csvPath, 'utf8')), cli)).toBeLessThanOrEqual(1e-6);
+  // Same decoder, same engine, same formatting: the very same bytes.
+  expect(readFileSync(csvPath, 'utf8')).toBe(cliText);
+
+  const [jsonDownload] = await Promise.all([page.waitForEvent('download'), page.getByRole('button', { name: 'Export JSON' }).click()]);
+  const jsonPath = join(ARTIFACTS, 'export.json');
+  await jsonDownload.saveAs(jsonPath);
+  const json = JSON.parse(readFileSync(jsonPath, 'utf8'));
+  expect(json.faces.length).toBe(cli.rows.length);
+  const heightColumn = cli.header.indexOf('lip_height');
+  json.faces.forEach((f, i) => {
+    expect(f.shape.length).toBe(54);
+    expect(Math.abs(f.lipHeight - cli.rows[i][heightColumn])).toBeLessThanOrEqual(1e-6);
+  });
+});
+
+test('file mode: the real-time algorithm runs on the same file and matches --realtime', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await openWav(page);
+  const exact = await page.evaluate(() => window.lipsync.file);
+  await page.getByRole('button', { name: 'Pause' }).click();
+  await page.getByLabel('Algorithm').selectOption('realtime');
+  await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav/, { timeout: 30_000 });
+  const realtime = await page.evaluate(() => window.lipsync.file);
+  expect(realtime.mode).toBe('realtime');
+  expect(Math.abs(realtime.faces - exact.faces)).toBeLessThanOrEqual(1);
+  expect(realtime.csv).not.toBe(exact.csv);
+  const cli = parseCsv(cliSynth(SPEECH_WAV, ['--realtime']));
+  console.log(`realtime vs CLI --realtime: max difference ${maxCsvDifference(parseCsv(realtime.csv), cli)}`);
+  expect(maxCsvDifference(parseCsv(realtime.csv), cli)).toBeLessThanOrEqual(1e-6);
+  await page.getByLabel('Algorithm').selectOption('paper');
+  await expect(page.locator('#status')).toHaveText(/Synthesised speech\.wav.*faces/, { timeout: 30_000 });
+  expect(await page.evaluate(() => window.lipsync.file.mode)).toBe('paper');
+});
+
+test('file mode: a FLAC file is decoded by the browser and gives a similar track', async ({ page }) => {
+  test.setTimeout(90_000);
+  const flac = join(ARTIFACTS, 'speech.flac');
+  execFileSync('sox', [SPEECH_WAV, flac]);
+  await openPage(page);
+  await openWav(page);
+  const wav = await page.evaluate(() => window.lipsync.file);
+  await page.locator('#file-input').setInputFiles(flac);
+  await expect(page.locator('#status')).toHaveText(/Playing speech\.flac/, { timeout: 30_000 });
+  const other = await page.evaluate(() => window.lipsync.file);
+  expect(other.decoder).toBe('browser');
+  const heights = (csv) => parseCsv(csv).rows.map((r) => r[56]);
+  const a = heights(wav.csv);
+  const b = heights(other.csv);
+  expect(Math.abs(a.length - b.length)).toBeLessThanOrEqual(1);
+  const n = Math.min(a.length, b.length);
+  const mean = (xs) => xs.reduce((s, x) => s + x, 0) / xs.length;
+  const ma = mean(a.slice(0, n));
+  const mb = mean(b.slice(0, n));
+  let sab = 0;
+  let saa = 0;
+  let sbb = 0;
+  for (let i = 0; i < n; i++) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) ** 2;
+    sbb += (b[i] - mb) ** 2;
+  }
+  const r = sab / Math.sqrt(saa * sbb);
+  console.log(`flac (browser decode, resampled to the context rate) vs wav: lip height r = ${r.toFixed(3)}`);
+  expect(r).toBeGreaterThan(0.8);
+});
+
+test('playback: pause, seek and the face follows the track at the audio clock', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await openWav(page);
+  await page.getByRole('button', { name: 'Pause' }).click();
+  await expect(page.locator('#status')).toHaveText(/Paused/);
+  // Seek to the widest-open frame: the drawn shape is that frame's (between frame centres).
+  const target = await page.evaluate(() => {
+    const rows = window.lipsync.file.csv.trim().split('\n').slice(1).map((l) => l.split(','));
+    return rows.reduce((best, r, i) => (Number(r[56]) > best.h ? { i, h: Number(r[56]) } : best), { i: 0, h: -1 });
+  });
+  const seconds = target.i * 0.04 + 0.02;
+  await page.locator('#seek').fill(String(seconds));
+  await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
+  const open = await mouthSignature(page);
+  await page.locator('#seek').fill('0.3');
+  await expect(page.locator('#position')).toHaveText('0.30 s');
+  const closed = await mouthSignature(page);
+  console.log(`mouth interior: open frame ${open.toFixed(4)}, at 0.3 s ${closed.toFixed(4)}`);
+  expect(open).toBeGreaterThan(0.01);
+  expect(closed).toBeLessThan(open * 0.2);
+  // Back to the open frame for the docs' screenshot.
+  await page.locator('#seek').fill(String(seconds));
+  await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
+  await page.waitForTimeout(100);
+  const shot = join(REPO_ROOT, 'test-results', 'screenshot-open-mouth.png');
+  await page.screenshot({ path: shot, fullPage: true });
+  copyFileSync(shot, join(REPO_ROOT, 'docs', 'screenshot.png'));
+  await page.getByRole('button', { name: 'Play' }).click();
+  await expect(page.locator('#status')).toHaveText(/Playing/);
+});
+
+test('the eyes blink within 10 s', async ({ page }) => {
+  await openPage(page);
+  await expect.poll(() => page.evaluate(() => window.lipsync.eyes.blinks), { timeout: 10_000 }).toBeGreaterThan(0);
+});
+
+test('a non-audio file shows an error and the page keeps working', async ({ page }) => {
+  test.setTimeout(90_000);
+  await openPage(page);
+  await page.locator('#file-input').setInputFiles({ name: 'notes.txt', mimeType: 'text/plain', buffer: Buffer.from('not audio at all\n'.repeat(50)) });
+  await expect(page.locator('#status')).toHaveText(/Could not open notes\.txt/, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  await openWav(page);
+});
+
+test('a corrupt model shows an error; the microphone and meter still work', async ({ page }) => {
+  const problems = watchConsole(page);
+  await page.route('**/models/default.lsm', async (route) => {
+    const real = readFileSync(join(REPO_ROOT, 'models', 'default.lsm'));
+    const broken = Buffer.from(real);
+    for (let i = 64; i < broken.length; i += 97) broken[i] ^= 0x5a;
+    await route.fulfill({ status: 200, contentType: 'application/octet-stream', body: broken });
+  });
+  await page.goto('/');
+  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+  console.log(`corrupt model: ${await page.locator('#model-status').textContent()}`);
+  await expect(page.locator('#status')).toHaveText(/Ready \(level meter only\)/);
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  await expect.poll(() => page.evaluate(() => window.lipsync.levels().length), { timeout: 10_000 }).toBeGreaterThan(100);
+  expect(problems).toEqual([]);
+});
+
+const BAD_MODELS = {
+  'not a model': () => Buffer.from('hello, not a model'),
+  'a newer format version': () => {
+    const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
+    bytes.writeUInt16LE(99, 4);
+    return bytes;
+  },
+  truncated: () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+};
+for (const [kind, make] of Object.entries(BAD_MODELS)) {
+  test(`a model file that is ${kind} says so`, async ({ page }) => {
+    await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: make() }));
+    await page.goto('/');
+    await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+    console.log(`${kind}: ${await page.locator('#model-status').textContent()}`);
+    await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
+  });
+}
+
+for (const [name, pattern] of [['NotAllowedError', /permission was denied/], ['NotFoundError', /No microphone was found/]]) {
+  test(`microphone ${name} gives a clear message and the page keeps working`, async ({ page }) => {
+    // The fake media flags always grant a device, so the browser's refusal is simulated.
+    await page.addInitScript((errorName) => {
+      navigator.mediaDevices.getUserMedia = () => Promise.reject(new DOMException('refused', errorName));
+    }, name);
+    await openPage(page);
+    await page.getByRole('button', { name: 'Start microphone' }).click();
+    await expect(page.locator('#status')).toHaveText(pattern);
+    await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
+    await openWav(page);
+  });
+}
