@@ -50,3 +50,13 @@ def test_every_corpus_sentence_maps_without_unknown_symbols():
         utt = es.speak(text, lang, 175)
         segs = to_segments(utt.phonemes, lang, text)
         assert any(s.symbol for s in segs), text
+
+
+@pytest.mark.skipif(not ctypes.util.find_library("espeak-ng"), reason="libespeak-ng not installed")
+def test_utterance_final_l_is_kept():
+    from vtlcorpus.espeak import Espeak
+
+    utt = Espeak().speak("a well.", "en", 175)
+    names = [n for n, _ in utt.phonemes if n]
+    assert names[-2:] == ["ɛ", "l"]
+    assert all(d > 0 for _, d in utt.phonemes)

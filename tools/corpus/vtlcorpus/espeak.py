@@ -20,6 +20,9 @@ _EVENT_PHONEME = 7
 _CHARS_UTF8 = 1
 _PARAM_RATE = 1
 
+# Zero-length phoneme events take this share of the previous phoneme (at most the maximum).
+ZERO_LENGTH_SHARE, ZERO_LENGTH_MAX_S = 0.4, 0.08
+
 # espeak voice per corpus language.
 VOICES = {"en": "en-us", "de": "de", "fr": "fr", "cmn": "cmn-latn-pinyin"}
 
@@ -115,8 +118,16 @@ class Espeak:
         events = sorted(self._events, key=lambda x: x[0])
         for k, (start, name) in enumerate(events):
             end = events[k + 1][0] if k + 1 < len(events) else total
-            if end > start:
-                phonemes.append((name, (end - start) / self.sample_rate))
+            dur = (end - start) / self.sample_rate
+            if dur > 0:
+                phonemes.append((name, dur))
+            elif name and phonemes and phonemes[-1][0]:
+                # espeak reports an utterance-final /l/ with zero length: it is rendered inside
+                # the vowel before it. Give it the end of that vowel instead of dropping it.
+                prev_name, prev_dur = phonemes[-1]
+                share = min(ZERO_LENGTH_SHARE * prev_dur, ZERO_LENGTH_MAX_S)
+                phonemes[-1] = (prev_name, prev_dur - share)
+                phonemes.append((name, share))
         if not any(n for n, _ in phonemes):
             raise EspeakError(f"espeak produced no phonemes for {text!r}")
         start = events[0][0] / self.sample_rate if events else 0.0
