@@ -46,4 +46,9 @@ def test_aligned_clip_peaks_at_lag_zero(tmp_path):
 
 def test_mouth_two_frames_late_is_caught(tmp_path):
     r = sync.check(*_write_clip(tmp_path, _syllables(), shift_frames=2))
-    assert not r.ok and r.lag_frames == 2
+    assert not r.ok and r.lag_frames == 2 and 70 < r.lag_ms < 90
+
+
+def test_one_frame_early_mouth_is_caught(tmp_path):
+    r = sync.check(*_write_clip(tmp_path, _syllables(seed=5), shift_frames=-1))
+    assert r.lag_frames == -1

@@ -33,7 +33,7 @@ def _init_worker(out: str, iod_cm: float) -> None:
 def _run(spec):
     try:
         meta = _worker.make(spec)
-        return spec.id, {"seconds": meta["seconds"], "lag": meta["sync"]["lag_frames"], "cpu": sum(meta["cpu_s"].values())}, None
+        return spec.id, {"seconds": meta["seconds"], "lag": meta["sync"]["lag_ms"], "cpu": sum(meta["cpu_s"].values())}, None
     except Exception as e:  # reported per clip; the run goes on
         return spec.id, None, f"{type(e).__name__}: {e}"
 
@@ -97,7 +97,8 @@ def generate(args) -> int:
                     _write_index(out, plan, done)
                 el = time.time() - t0
                 eta = el / n * (len(todo) - n)
-                line = (f"[{n}/{len(todo)}] {cid} lag {info['lag'] if info else '-'}; {audio_s / 60:.1f} min audio made, "
+                lag = f"{info['lag']:+.0f} ms" if info else "-"
+                line = (f"[{n}/{len(todo)}] {cid} sync lag {lag}; {audio_s / 60:.1f} min audio made, "
                         f"{audio_s / max(cpu_s, 1e-9):.2f} audio-s per CPU-s; elapsed {_fmt(el)}, ETA {_fmt(eta)}")
                 print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
         if tty:
@@ -122,14 +123,15 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
     from .plan import personas, plan_hash
 
     done = [s for s in plan if is_done(out, s)]
-    results, fails = {}, []
+    results, fails, lags = {}, [], []
     stats: dict[str, dict[str, list]] = {}
     seconds = {}
     for s in done:
         r = sync.check(out / f"{s.id}.wav", out / f"{s.id}.csv")
         results[s.id] = r.lag_frames
+        lags.append(r.lag_ms)
         if not r.ok:
-            fails.append((s.id, r.lag_frames))
+            fails.append((s.id, round(r.lag_ms, 1)))
         trk = sync.read_track(out / f"{s.id}.csv")
         st = stats.setdefault(s.tract, {"h": [], "w": []})
         st["h"].append(trk["y66"] - trk["y62"])
@@ -179,9 +181,13 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
         "speaker_files_sha256": ensure_speakers(out, sorted(stats)),
         "personas": personas(),
         "sentence_files_sha256": {p.name: sha256(p) for p in sorted(sentence_dir.iterdir())},
-        "sync_check": {"method": "inner-lip polygon area vs log RMS energy per 40 ms frame, peak of the "
-                                 "cross-correlation over lags -4..4 must be at 0",
-                       "passed": len(done) - len(fails), "failed": [f"{c}: lag {l}" for c, l in fails]},
+        "sync_check": {"method": "sqrt of the inner-lip polygon area (25 fps, interpolated) vs log RMS energy "
+                                 "(40 ms windows, 5 ms hop): the cross-correlation peak over -120..120 ms must "
+                                 "round to 0 frames (|lag| < 20 ms); positive lag = mouth trails audio",
+                       "passed": len(done) - len(fails),
+                       "failed": [f"{c}: {l:+.1f} ms" for c, l in fails],
+                       "lag_ms_p5_p50_p95": [round(float(v), 1) for v in np.percentile(lags, [5, 50, 95])] if lags else [],
+                       "lag_ms_mean": round(float(np.mean(lags)), 2) if lags else None},
         "mouth_ranges_iod": lips,
         "runs": runs,
         "files_sha256": {f"{s.id}.{ext}": json.loads((out / "meta" / f"{s.id}.json").read_text())["sha256"][f"{s.id}.{ext}"]
@@ -192,7 +198,10 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
     tmp.write_text(json.dumps(manifest, indent=1, ensure_ascii=False))
     os.replace(tmp, mpath)
     total = sum(seconds.values()) / 60
-    print(f"sync check: {len(done) - len(fails)}/{len(done)} clips at lag 0" + (f"; FAILED {fails[:10]}" if fails else ""))
+    if lags:
+        p5, p50, p95 = np.percentile(lags, [5, 50, 95])
+        print(f"sync check: {len(done) - len(fails)}/{len(done)} clips at lag 0 frames; lag ms p5/p50/p95 "
+              f"{p5:+.1f}/{p50:+.1f}/{p95:+.1f}" + (f"; FAILED {fails[:20]}" if fails else ""))
     print(f"corpus: {len(done)}/{len(plan)} clips, {total:.1f} min; " + ", ".join(f"{k} {v['clips']} clips {v['minutes']:.1f} min" for k, v in sorted(by.items())))
     print(f"manifest: {mpath}")
     return 1 if fails else 0

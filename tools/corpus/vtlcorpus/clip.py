@@ -22,6 +22,9 @@ from scipy.io import wavfile
 from . import anatomy, espeak, face, phonemes, sync, tract
 
 FRAME_SAMPLES = 1764  # 40 ms at 44.1 kHz
+# Bump whenever a change to the generator changes its output: clips made by another version are
+# made again on resume. (Meta files without the field come from version 1.)
+GENERATOR_VERSION = 1
 ESPEAK_WPM = 175
 TARGET_RMS_DBFS = -20.0
 
@@ -65,7 +68,7 @@ def is_done(out: Path, spec: ClipSpec) -> bool:
         return False
     try:
         meta = json.loads(mp.read_text())
-        if meta["spec"] != asdict(spec):
+        if meta["spec"] != asdict(spec) or meta.get("generator_version", 1) != GENERATOR_VERSION:
             return False
         return all(sha256(out / name) == digest for name, digest in meta["sha256"].items())
     except (OSError, ValueError, KeyError):
@@ -172,14 +175,15 @@ class Worker:
             seg_times.append([s.symbol or "", round(t, 4), round(s.duration_s, 4), s.source])
             t += s.duration_s
         meta = {
+            "generator_version": GENERATOR_VERSION,
             "spec": asdict(spec),
             "seconds": n_frames * FRAME_SAMPLES / tract.SAMPLE_RATE,
             "frames": n_frames,
             "phrases": len(phrases),
             "segments": seg_times,
             "cpu_s": {k: round(v, 3) for k, v in cpu.items()},
-            "sync": {"lag_frames": res.lag_frames, "peak_corr": round(res.peak_corr, 4),
-                     "corr_by_lag": {str(k): round(v, 4) for k, v in res.corr_by_lag.items()}},
+            "sync": {"lag_frames": res.lag_frames, "lag_ms": round(res.lag_ms, 1), "peak_corr": round(res.peak_corr, 4),
+                     "corr_by_lag_ms": {str(k): round(v, 4) for k, v in res.corr_by_lag_ms.items()}},
             "lip_height": [float(height.min()), float(np.median(height)), float(height.max())],
             "lip_width": [float(width.min()), float(np.median(width)), float(width.max())],
             "sha256": {wav_p.name: sha256(wav_p), csv_p.name: sha256(csv_p)},

@@ -53,8 +53,11 @@ def render(corpus: Path, clip_id: str, png: Path) -> None:
     ax.set_yticks([])
     ax.set_xlabel("s")
     ax.set_xlim(0, len(x) / rate)
-    sync = meta["sync"]
-    ax.set_title(f"VocalTractLab segments (vowels blue); sync lag {sync['lag_frames']} frames, r {sync['peak_corr']:.2f}; "
+    from .sync import check
+
+    sync = check(corpus / f"{clip_id}.wav", corpus / f"{clip_id}.csv")
+    ax.set_title(f"VocalTractLab segments (vowels blue); sync: lip area vs energy peak at {sync.lag_ms:+.0f} ms "
+                 f"({sync.lag_frames} frames), r {sync.peak_corr:.2f}; "
                  f"inner area max {area.max():.4f} iod²", fontsize=8)
     fig.tight_layout()
     fig.savefig(png, dpi=110)

@@ -1,9 +1,12 @@
-"""Audio/mouth sync check on the files as written: lip area vs audio energy per 25 fps frame.
+"""Audio/mouth sync check on the files as written: lip area vs audio energy.
 
-Per frame k (audio [40k, 40k+40) ms): log RMS energy of the wav, and the inner-lip polygon area
-(points 60-67) from the clip CSV. The normalised cross-correlation of the two z-scored series
-over lags -MAX_LAG..MAX_LAG frames must peak at lag 0. A positive lag means the mouth trails the
-audio.
+Mouth: the square root of the inner-lip polygon area (points 60-67) of each 25 fps CSV row (an
+aperture size, closer to linear in its effect on the sound than the area), placed at the frame
+centre 40k + 20 ms and interpolated linearly. Audio: log RMS energy over 40 ms windows every
+5 ms. The normalised cross-correlation of the two z-scored series over lags of -120..120 ms gives
+the lag of its peak (refined by a parabola); positive = the mouth trails the audio. The clip
+passes when that lag rounds to 0 frames (|lag| < 20 ms). Measuring the lag on a 5 ms grid
+instead of the 40 ms frame grid keeps the peak from jumping a whole frame on a flat maximum.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ import numpy as np
 from scipy.io import wavfile
 
 FRAME_S = 0.04
-MAX_LAG = 4
+HOP_S = 0.005
+MAX_LAG_S = 0.12
 INNER = [60, 61, 62, 63, 64, 65, 66, 67]
 
 
@@ -26,9 +30,15 @@ class SyncCheckError(ValueError):
 
 @dataclass
 class SyncResult:
-    lag_frames: int
+    """Lag of the lip-area / energy cross-correlation peak of one clip."""
+
+    lag_ms: float
     peak_corr: float
-    corr_by_lag: dict[int, float]
+    corr_by_lag_ms: dict[int, float]
+
+    @property
+    def lag_frames(self) -> int:
+        return int(round(self.lag_ms / (FRAME_S * 1000)))
 
     @property
     def ok(self) -> bool:
@@ -46,6 +56,8 @@ def read_track(csv_path: Path) -> dict[str, np.ndarray]:
         data = np.array([[float(v) for v in r] for r in rows[1:]])
     except ValueError as e:
         raise SyncCheckError(f"{csv_path}: non-numeric value ({e})") from e
+    if data.shape[1] != len(head):
+        raise SyncCheckError(f"{csv_path}: {data.shape[1]} values per row, header has {len(head)}")
     return {h: data[:, i] for i, h in enumerate(head)}
 
 
@@ -56,16 +68,25 @@ def inner_area(track: dict[str, np.ndarray]) -> np.ndarray:
     return 0.5 * np.abs(np.sum(xs * np.roll(ys, -1, axis=1) - np.roll(xs, -1, axis=1) * ys, axis=1))
 
 
-def frame_log_energy(wav_path: Path, n_frames: int) -> np.ndarray:
+def _read_wav(wav_path: Path, n_frames: int) -> tuple[int, np.ndarray]:
     rate, x = wavfile.read(wav_path)
     x = x.astype(np.float64)
     if x.ndim > 1:
         x = x.mean(axis=1)
-    hop = int(round(rate * FRAME_S))
-    if len(x) < n_frames * hop:
-        raise SyncCheckError(f"{wav_path}: {len(x)} samples < {n_frames} frames x {hop}")
-    fr = x[: n_frames * hop].reshape(n_frames, hop)
-    return np.log(np.sqrt(np.mean(fr**2, axis=1)) + 1e-3 * (np.abs(x).max() + 1e-9))
+    need = int(round(n_frames * FRAME_S * rate))
+    if len(x) < need:
+        raise SyncCheckError(f"{wav_path}: {len(x)} samples < {n_frames} frames of {FRAME_S * 1000:.0f} ms")
+    return rate, x
+
+
+def energy_track(x: np.ndarray, rate: int, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """(times, log RMS) over 40 ms windows every 5 ms, centres from 20 ms to the last frame's."""
+    win = int(round(FRAME_S * rate))
+    t = np.arange(FRAME_S / 2, n_frames * FRAME_S - FRAME_S / 2 + 1e-9, HOP_S)
+    starts = np.clip((t * rate).astype(int) - win // 2, 0, len(x) - win)
+    c = np.concatenate([[0.0], np.cumsum(x * x)])
+    rms = np.sqrt((c[starts + win] - c[starts]) / win)
+    return t, np.log(rms + 1e-3 * (np.abs(x).max() + 1e-9))
 
 
 def _z(v: np.ndarray) -> np.ndarray:
@@ -73,19 +94,35 @@ def _z(v: np.ndarray) -> np.ndarray:
     return (v - v.mean()) / s if s > 0 else v * 0.0
 
 
+def lag_of(mouth: np.ndarray, x: np.ndarray, rate: int) -> SyncResult:
+    """Cross-correlate a per-frame mouth series with the audio's energy."""
+    n = len(mouth)
+    t, e = energy_track(x, rate, n)
+    m = _z(np.interp(t, np.arange(n) * FRAME_S + FRAME_S / 2, mouth))
+    e = _z(e)
+    max_k = int(round(MAX_LAG_S / HOP_S))
+    corr = np.zeros(2 * max_k + 1)
+    for i, k in enumerate(range(-max_k, max_k + 1)):
+        a, b = (m[k:], e[: len(e) - k]) if k >= 0 else (m[:k], e[-k:])
+        corr[i] = float(np.mean(a * b)) if len(a) else 0.0
+    i = int(np.argmax(corr))
+    off = 0.0
+    if 0 < i < len(corr) - 1:
+        d = corr[i - 1] - 2 * corr[i] + corr[i + 1]
+        off = 0.5 * (corr[i - 1] - corr[i + 1]) / d if d != 0 else 0.0
+    lag_ms = (i - max_k + off) * HOP_S * 1000
+    by = {int(round((k) * HOP_S * 1000)): float(corr[j]) for j, k in enumerate(range(-max_k, max_k + 1)) if k % 4 == 0}
+    return SyncResult(float(lag_ms), float(corr[i]), by)
+
+
+def mouth_series(track: dict[str, np.ndarray]) -> np.ndarray:
+    """The mouth series the check uses: sqrt of the inner-lip area."""
+    return np.sqrt(inner_area(track))
+
+
 def check(wav_path: Path, csv_path: Path) -> SyncResult:
-    """Cross-correlate lip area and log energy of one clip."""
+    """Sync check of one clip from its files."""
     track = read_track(csv_path)
-    area = _z(inner_area(track))
-    energy = _z(frame_log_energy(wav_path, len(area)))
-    n = len(area)
-    corr = {}
-    for lag in range(-MAX_LAG, MAX_LAG + 1):
-        # area[k + lag] vs energy[k]
-        if lag >= 0:
-            a, e = area[lag:], energy[: n - lag]
-        else:
-            a, e = area[: n + lag], energy[-lag:]
-        corr[lag] = float(np.mean(a * e)) if len(a) else 0.0
-    best = max(corr, key=lambda k: corr[k])
-    return SyncResult(best, corr[best], corr)
+    mouth = mouth_series(track)
+    rate, x = _read_wav(wav_path, len(mouth))
+    return lag_of(mouth, x, rate)
