@@ -4,7 +4,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 venv="$here/.venv"
-if ! ldconfig -p 2>/dev/null | grep -q libespeak-ng.so.1; then
+if ! { ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null; } | grep libespeak-ng.so.1 >/dev/null; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "installing espeak-ng (apt)"; apt-get install -y espeak-ng >/dev/null
   else
