@@ -10,7 +10,6 @@ import os
 import platform
 import sys
 import time
-from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
 
