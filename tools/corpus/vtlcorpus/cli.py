@@ -17,6 +17,9 @@ REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_OUT = REPO_ROOT / "corpora" / "vtl"
 
 _worker = None
+# A whole-corpus offset shows in the median lag: a 1-frame shift moves it by ~27 ms, while the
+# per-clip lags of a correct corpus scatter by a few ms around 0.
+MEDIAN_LAG_LIMIT_MS = 10.0
 
 
 def _init_worker(out: str, iod_cm: float) -> None:
@@ -186,7 +189,9 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
                        "passed": len(done) - len(fails),
                        "failed": [f"{c}: {l:+.1f} ms" for c, l in fails],
                        "lag_ms_p5_p50_p95": [round(float(v), 1) for v in np.percentile(lags, [5, 50, 95])] if lags else [],
-                       "lag_ms_mean": round(float(np.mean(lags)), 2) if lags else None},
+                       "lag_ms_mean": round(float(np.mean(lags)), 2) if lags else None,
+                       "corpus_median_within_ms": MEDIAN_LAG_LIMIT_MS,
+                       "corpus_median_ok": bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS},
         "mouth_ranges_iod": lips,
         "runs": runs,
         "files_sha256": {f"{s.id}.{ext}": json.loads((out / "meta" / f"{s.id}.json").read_text())["sha256"][f"{s.id}.{ext}"]
@@ -203,7 +208,10 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
               f"{p5:+.1f}/{p50:+.1f}/{p95:+.1f}" + (f"; FAILED {fails[:20]}" if fails else ""))
     print(f"corpus: {len(done)}/{len(plan)} clips, {total:.1f} min; " + ", ".join(f"{k} {v['clips']} clips {v['minutes']:.1f} min" for k, v in sorted(by.items())))
     print(f"manifest: {mpath}")
-    return 1 if fails else 0
+    median_ok = bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS
+    if not median_ok:
+        print(f"sync check FAILED for the corpus: median lag beyond +-{MEDIAN_LAG_LIMIT_MS} ms")
+    return 1 if fails or not median_ok else 0
 
 
 def main(argv=None) -> int:
