@@ -60,3 +60,14 @@ def test_utterance_final_l_is_kept():
     names = [n for n, _ in utt.phonemes if n]
     assert names[-2:] == ["ɛ", "l"]
     assert all(d > 0 for _, d in utt.phonemes)
+
+
+@pytest.mark.skipif(not ctypes.util.find_library("espeak-ng"), reason="libespeak-ng not installed")
+def test_espeak_output_does_not_depend_on_what_ran_before():
+    from vtlcorpus.espeak import Espeak, speak_fresh
+
+    first = speak_fresh("Acid burns holes in wool cloth.", "en", 180)
+    Espeak().speak("Der Hund schläft unter dem alten Baum.", "de", 150)  # history in this process
+    again = speak_fresh("Acid burns holes in wool cloth.", "en", 180)
+    assert first.phonemes == again.phonemes
+    assert first.audio.tobytes() == again.audio.tobytes()

@@ -20,6 +20,9 @@ _worker = None
 # A whole-corpus offset shows in the median lag: a 1-frame shift moves it by ~27 ms, while the
 # per-clip lags of a correct corpus scatter by a few ms around 0.
 MEDIAN_LAG_LIMIT_MS = 10.0
+# Some clips miss lag 0 by content, not by offset (tongue closures with open lips, nasal murmur
+# behind closed lips): they are listed in the manifest; the check fails when they exceed this share.
+MAX_CLIP_FAIL_SHARE = 0.10
 
 
 def _init_worker(out: str, iod_cm: float) -> None:
@@ -191,7 +194,8 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
                        "lag_ms_p5_p50_p95": [round(float(v), 1) for v in np.percentile(lags, [5, 50, 95])] if lags else [],
                        "lag_ms_mean": round(float(np.mean(lags)), 2) if lags else None,
                        "corpus_median_within_ms": MEDIAN_LAG_LIMIT_MS,
-                       "corpus_median_ok": bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS},
+                       "corpus_median_ok": bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS,
+                       "max_clip_fail_share": MAX_CLIP_FAIL_SHARE},
         "mouth_ranges_iod": lips,
         "runs": runs,
         "files_sha256": {f"{s.id}.{ext}": json.loads((out / "meta" / f"{s.id}.json").read_text())["sha256"][f"{s.id}.{ext}"]
@@ -209,9 +213,12 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
     print(f"corpus: {len(done)}/{len(plan)} clips, {total:.1f} min; " + ", ".join(f"{k} {v['clips']} clips {v['minutes']:.1f} min" for k, v in sorted(by.items())))
     print(f"manifest: {mpath}")
     median_ok = bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS
+    share_ok = len(fails) <= MAX_CLIP_FAIL_SHARE * max(len(done), 1)
     if not median_ok:
         print(f"sync check FAILED for the corpus: median lag beyond +-{MEDIAN_LAG_LIMIT_MS} ms")
-    return 1 if fails or not median_ok else 0
+    if not share_ok:
+        print(f"sync check FAILED: {len(fails)} clips off lag 0, more than {MAX_CLIP_FAIL_SHARE:.0%}")
+    return 0 if median_ok and share_ok else 1
 
 
 def main(argv=None) -> int:

@@ -24,7 +24,7 @@ from . import anatomy, espeak, face, phonemes, sync, tract
 FRAME_SAMPLES = 1764  # 40 ms at 44.1 kHz
 # Bump whenever a change to the generator changes its output: clips made by another version are
 # made again on resume. (Meta files without the field come from version 1.)
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 ESPEAK_WPM = 175
 TARGET_RMS_DBFS = -20.0
 
@@ -76,7 +76,7 @@ def is_done(out: Path, spec: ClipSpec) -> bool:
 
 
 class Worker:
-    """Per-process state: espeak, the loaded speaker and its face mapper."""
+    """Per-process state: the loaded speaker and its face mapper."""
 
     def __init__(self, out: Path, iod_cm: float):
         import vocaltractlab_cython as vtl
@@ -84,7 +84,6 @@ class Worker:
         self.vtl = vtl
         self.out = out
         self.iod_cm = iod_cm
-        self.espeak = espeak.Espeak()
         self.loaded: str | None = None
         self.mapper: face.FaceMapper | None = None
 
@@ -103,7 +102,7 @@ class Worker:
     def make(self, spec: ClipSpec) -> dict:
         t0 = time.process_time()
         self._load(spec.tract)
-        utt = self.espeak.speak(spec.synth_text, spec.language, int(round(ESPEAK_WPM * spec.rate)))
+        utt = espeak.speak_fresh(spec.synth_text, spec.language, int(round(ESPEAK_WPM * spec.rate)))
         segs = phonemes.to_segments(utt.phonemes, spec.language, context=f"{spec.id}: {spec.text}")
         speech_s = sum(s.duration_s for s in segs)
         total_s = spec.lead_s + speech_s + spec.tail_s
@@ -116,7 +115,11 @@ class Worker:
         glottis[:, 0] = self._f0(utt, spec, len(glottis))
         glottis[:, tract.PR] *= spec.effort
         tr = tract.rest_in_silence(glottis, tr)
+        if not np.all(np.isfinite(glottis)) or not np.all(np.isfinite(tr)):
+            raise ValueError(f"{spec.id}: non-finite tract or glottis parameters")
         audio = np.asarray(self.vtl.synth_block(tr, glottis), dtype=np.float64)
+        if not np.all(np.isfinite(audio)):
+            raise ValueError(f"{spec.id}: VocalTractLab returned non-finite audio")
         t_synth = time.process_time()
         n_samples = n_frames * FRAME_SAMPLES
         audio = np.pad(audio, (0, max(0, n_samples - len(audio))))[:n_samples]
@@ -135,7 +138,7 @@ class Worker:
     def _f0(self, utt: espeak.Utterance, spec: ClipSpec, n_states: int) -> np.ndarray:
         times, f0 = espeak.track_f0(utt.audio, utt.sample_rate)
         contour = espeak.fill_contour(times, f0)
-        ref = float(np.nanmedian(f0))
+        ref = float(np.nanmedian(f0[f0 > 0]))
         t_states = np.arange(n_states) / tract.STATE_RATE
         tau = t_states - spec.lead_s + utt.start_s
         logf = np.interp(tau, times, np.log(contour))

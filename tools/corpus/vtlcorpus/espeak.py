@@ -2,6 +2,11 @@
 
 ``espeak-ng --pho`` needs mbrola, which is not installed here; the library's phoneme events give
 the names and sample positions instead, so durations and intonation are espeak's own prosody.
+
+espeak-ng's output depends on what the library synthesised before in the same process (its
+waveform generator keeps running counters; the same text can come out 1000 samples longer), and
+``espeak_Terminate`` + ``espeak_Initialize`` hangs. So ``speak_fresh`` runs every utterance in a
+new process (``python -m vtlcorpus.espeak``): identical output whatever ran before.
 """
 
 from __future__ import annotations
@@ -134,6 +139,27 @@ class Espeak:
         return Utterance(phonemes, audio, self.sample_rate, start)
 
 
+def speak_fresh(text: str, language: str, words_per_minute: int) -> Utterance:
+    """``Espeak().speak`` in a fresh process, so the result depends only on the arguments."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory(prefix="espeak-") as tmp:
+        out = Path(tmp) / "u.npz"
+        args = json.dumps({"text": text, "language": language, "wpm": int(words_per_minute), "out": str(out)})
+        res = subprocess.run([sys.executable, "-m", "vtlcorpus.espeak", args], cwd=Path(__file__).resolve().parent.parent,
+                             capture_output=True, text=True)
+        if res.returncode != 0 or not out.exists():
+            raise EspeakError(f"espeak subprocess failed on {text!r}: {res.stderr.strip()[-1000:]}")
+        z = np.load(out, allow_pickle=False)
+        names = [str(n) for n in z["names"]]
+        phonemes = list(zip(names, [float(d) for d in z["durations"]]))
+        return Utterance(phonemes, z["audio"], int(z["sample_rate"]), float(z["start_s"]))
+
+
 def track_f0(audio: np.ndarray, sample_rate: int, hop_s: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """F0 (Hz) every ``hop_s`` by normalised autocorrelation; unvoiced frames are NaN.
 
@@ -161,21 +187,39 @@ def track_f0(audio: np.ndarray, sample_rate: int, hop_s: float = 0.01) -> tuple[
         if seg[k] < 0.45:
             continue
         lag = lag_min + k
+        refined = float(lag)
         if 1 <= lag < len(ac) - 1:  # parabolic refinement
             a, b, c = ac[lag - 1], ac[lag], ac[lag + 1]
             d = a - 2 * b + c
-            lag = lag + (0.5 * (a - c) / d if d != 0 else 0.0)
-        f0[i] = sample_rate / lag
+            refined = lag + (0.5 * (a - c) / d if d != 0 else 0.0)
+        # A peak on the edge of the search range can give a degenerate parabola whose vertex is at
+        # a non-positive lag (seen on Mandarin): keep the integer lag then.
+        f0[i] = sample_rate / (refined if refined > 0 else lag)
     return times, f0
 
 
 def fill_contour(times: np.ndarray, f0: np.ndarray) -> np.ndarray:
     """Log-linear interpolation through unvoiced frames, then a 5-frame median to drop octave
     errors. Raises when nothing was voiced."""
-    ok = np.isfinite(f0)
+    ok = np.isfinite(f0) & (f0 > 0)
     if ok.sum() < 3:
         raise EspeakError("pitch tracker found no voiced frames in espeak's audio")
     logf = np.interp(times, times[ok], np.log(f0[ok]))
     pad = np.pad(logf, 2, mode="edge")
     med = np.median(np.lib.stride_tricks.sliding_window_view(pad, 5), axis=1)
     return np.exp(med)
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    req = json.loads(sys.argv[1])
+    try:
+        utt = Espeak().speak(req["text"], req["language"], req["wpm"])
+    except EspeakError as e:
+        sys.stderr.write(f"{e}\n")
+        sys.exit(1)
+    np.savez(req["out"], names=np.array([n for n, _ in utt.phonemes], dtype=str),
+             durations=np.array([d for _, d in utt.phonemes]), audio=utt.audio,
+             sample_rate=utt.sample_rate, start_s=utt.start_s)
