@@ -376,7 +376,8 @@ mod tests {
             .collect();
         let refs: Vec<&[u8]> = seqs.iter().map(|s| s.as_slice()).collect();
         let mut model =
-            DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true).expect("test case");
+            DiscreteHmm::from_uniform_segmentation(&refs, 3, &[1.0 / 3.0; 3], 0.1, true)
+                .expect("test case");
         let settings = TrainSettings {
             max_iterations: 50,
             tolerance: 0.0,
