@@ -19,6 +19,7 @@ pub struct FrameAnalyser {
     log_mel: Vec<f32>,
     cepstra: Vec<f32>,
     floor: f32,
+    window_sum: f32,
 }
 
 impl FrameAnalyser {
@@ -33,6 +34,7 @@ impl FrameAnalyser {
             })
             .collect();
         let window_power: f64 = window.iter().map(|&w| f64::from(w) * f64::from(w)).sum();
+        let window_sum = window.iter().sum::<f32>().max(f32::MIN_POSITIVE);
         let spectrum = RealPowerSpectrum::new(fft_len);
         let bins = spectrum.bins();
         Self {
@@ -44,6 +46,7 @@ impl FrameAnalyser {
             log_mel: vec![0.0; cfg.mel_bands],
             cepstra: cepstral_matrix(cfg),
             floor: cfg.power_floor,
+            window_sum,
         }
     }
 
@@ -59,8 +62,16 @@ impl FrameAnalyser {
 
     /// Analyses one window of raw (not pre-emphasised) samples, `window_len()` long.
     pub fn analyse(&mut self, samples: &[f32]) -> RawFrame {
+        // The window-weighted mean is removed first, so the windowed frame has no DC: a DC
+        // offset (cheap converters, some microphones) would otherwise count as energy in every
+        // frame, and pauses would look voiced.
+        let mut weighted = 0.0f32;
+        for (&x, &w) in samples.iter().zip(&self.window) {
+            weighted += x * w;
+        }
+        let mean = weighted / self.window_sum;
         for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(&self.window) {
-            *dst = x * w;
+            *dst = (x - mean) * w;
         }
         self.spectrum.compute(&self.frame, &mut self.power);
 
