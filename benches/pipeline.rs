@@ -16,7 +16,10 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use lipsync_hmm::audio::{decode_file, Audio};
-use lipsync_hmm::decoding::{realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth};
+use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_voicing};
+use lipsync_hmm::decoding::{
+    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, FRAMES_PER_FACE,
+};
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::{analyse, StreamFrame, StreamingFrontEnd};
 use lipsync_hmm::model::{from_bytes, Model};
@@ -178,6 +181,45 @@ fn realtime_face_costs(
     (mean, p99, costs[costs.len() - 1], costs.len())
 }
 
+/// Where offline synthesis spends its time, in ms per second of audio: front end, vector
+/// quantisation, search, smoothing (best of the runs for each).
+fn offline_breakdown(
+    clock: CpuClock,
+    model: &Model,
+    samples: &[f32],
+    rate: u32,
+    decode: &DecodeSettings,
+) -> Vec<(&'static str, f64)> {
+    let seconds = samples.len() as f64 / f64::from(rate);
+    let per_second = |d: Duration| d.as_secs_f64() * 1000.0 / seconds;
+    let Ok(analysis) = analyse(samples, rate, &model.frontend) else {
+        return vec![];
+    };
+    let front = best_of(clock, || {
+        analyse(samples, rate, &model.frontend).map_or(0, |a| a.features.len())
+    });
+    let vq = best_of(clock, || {
+        analysis
+            .features
+            .iter()
+            .map(|f| encode(model, f)[0] as usize)
+            .sum()
+    });
+    let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
+    let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
+    let last = symbols.last().copied().unwrap_or([0; 5]);
+    symbols.resize(faces * FRAMES_PER_FACE, last);
+    let voiced = face_voicing(&analysis.voiced, faces, decode.voiced_min);
+    let search = best_of(clock, || {
+        decode_symbols(model, decode, &symbols, &voiced, &mut |_| {}).len()
+    });
+    vec![
+        ("front_end_ms_per_s", per_second(front)),
+        ("vq_ms_per_s", per_second(vq)),
+        ("search_ms_per_s", per_second(search)),
+    ]
+}
+
 fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
     let Audio {
         samples,
@@ -260,7 +302,7 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
             key,
             label,
             seconds_per_second: speed(took),
-            extra: vec![],
+            extra: offline_breakdown(clock, model, samples, rate, &decode),
         });
     }
     rows

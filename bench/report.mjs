@@ -1,0 +1,87 @@
+// Targets of issue 9 and the printed table of bench/results.json.
+const ENGINES = ['ours', 'headaudio', 'wlipsync'];
+
+function median(v) {
+  if (!v?.length) return null;
+  const s = [...v].sort((a, b) => a - b);
+  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
+}
+
+/** Milliseconds of CPU per 40 ms of audio in the worklet, per engine (median and best run). */
+export function workletPer40(results) {
+  const cpu = results.browser?.workletCpu;
+  if (!cpu) return null;
+  const frames = cpu.audioSeconds / 0.04;
+  const out = {};
+  for (const e of ENGINES) {
+    out[e] = { median: median(cpu.ms[e]) / frames, best: Math.min(...cpu.ms[e]) / frames };
+  }
+  return out;
+}
+
+export function targetsOf(results) {
+  const t = [];
+  const w = workletPer40(results);
+  const add = (name, target, measured, pass, unit = '') => t.push({ name, target, measured, unit, pass: measured === null || measured === undefined ? null : pass });
+  if (w) {
+    add('real-time step per 40 ms in the worklet (median)', '<= 0.1 ms', w.ours.median, w.ours.median <= 0.1, 'ms');
+    const fastest = Math.min(w.headaudio.median, w.wlipsync.median);
+    add('speed vs the fastest peer (peer ms / our ms)', '>= 2x', fastest / w.ours.median, fastest / w.ours.median >= 2, 'x');
+  }
+  const exact = results.browser?.fileMode?.exact?.timesRealTime;
+  add('exact offline synthesis in wasm (Worker)', '>= 100x real time', exact ?? null, exact >= 100, 'x');
+  const onset = results.browser?.latency?.aah?.ours?.onsetLagMs;
+  add('onset latency, "aah" bursts (50 % of peak)', '<= 40 ms', onset ?? null, onset <= 40, 'ms');
+  const parse = results.browser?.fetchParse?.parse?.p50;
+  add('model parse (Worker, median)', '<= 20 ms', parse ?? null, parse <= 20, 'ms');
+  const gz = results.sizes?.wasmGzipBytes;
+  add('wasm gzipped', '<= 400 KB', gz === undefined ? null : gz / 1000, gz <= 400_000, 'KB');
+  return t;
+}
+
+const f = (x, d = 2) => (x === null || x === undefined || Number.isNaN(x) ? 'n/a' : Number(x).toFixed(d));
+
+export function printTable(r) {
+  const lines = [];
+  const n = r.native;
+  if (n) {
+    lines.push('', `native (${n.clock}, ${f(n.audio_seconds, 1)} s of speech at ${n.sample_rate} Hz)`, '| stage | x real time | notes |', '|---|---:|---|');
+    for (const s of Object.values(n.stages)) {
+      const notes = s.mean_us_per_face ? `${f(s.mean_us_per_face, 1)} us mean, ${f(s.p99_us_per_face, 1)} us p99 per 40 ms` : '';
+      lines.push(`| ${s.label} | ${f(s.audio_seconds_per_second, 0)} | ${notes} |`);
+    }
+    if (n.soak) lines.push(`| soak: ${n.soak.audio_seconds} s streamed | | ${n.soak.faces}/${n.soak.expected_faces} faces, ${n.soak.allocations_while_streaming} allocations, delay ${f(n.soak.delay_min_ms, 1)}..${f(n.soak.delay_max_ms, 1)} ms |`);
+  }
+  if (r.training && !r.training.skipped) {
+    lines.push(`| training (${r.training.clips} clips, ${f(r.training.audioSeconds / 60, 1)} min of video, ${r.training.cpus} cores) | | ${f(r.training.trainSeconds, 1)} s training, ${f(r.training.wallSeconds, 1)} s with loading |`);
+  }
+  const b = r.browser;
+  const w = workletPer40(r);
+  if (b && w) {
+    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
+    for (const e of ENGINES) {
+      const pf = b.perFrame[e];
+      const la = b.latency.aah[e];
+      const lt = b.latency.tone[e];
+      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
+    }
+    const lu = b.latency.aah.ours_unsmoothed;
+    if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
+    const fm = b.fileMode;
+    lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
+    lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);
+    if (r.sizes) lines.push(`sizes: wasm ${f(r.sizes.wasmBytes / 1000, 0)} KB (${f(r.sizes.wasmGzipBytes / 1000, 0)} KB gzipped), model ${f(r.sizes.modelBytes / 1000, 0)} KB (${f(r.sizes.modelGzipBytes / 1000, 0)} KB gzipped)`);
+    if (b.soak) {
+      const reps = b.soak.reports;
+      const last = reps[reps.length - 1];
+      const first = reps[0];
+      if (last) {
+        const seconds = last.frame / b.sampleRate;
+        lines.push(`worklet soak: ${f(seconds, 0)} s real time, ${last.faces} faces (${f(last.faces / seconds, 3)} per s), wasm memory ${first.memoryBytes} -> ${last.memoryBytes} bytes, ${last.dropped} dropped, ${f(last.cpuMs / (seconds / 0.04), 3)} ms CPU per 40 ms`);
+      }
+    }
+  }
+  lines.push('', '| target | wanted | measured | met |', '|---|---|---:|---|');
+  for (const t of r.targets) lines.push(`| ${t.name} | ${t.target} | ${f(t.measured, 3)} ${t.unit} | ${t.pass === null ? 'not measured' : t.pass ? 'yes' : 'NO'} |`);
+  console.log(lines.join('\n'));
+}

@@ -1,0 +1,257 @@
+#!/usr/bin/env node
+// `npm run bench`: native and browser benchmarks, side by side with the web peers, written to
+// bench/results.json and printed as a table.
+//
+//   npm run bench -- [--model PATH] [--corpus DIR] [--long] [--quick]
+//                    [--skip-native] [--skip-training] [--skip-browser]
+//
+// --model   model file (default $LIPSYNC_MODEL, else models/default.lsm)
+// --corpus  training corpus for the training-time bench (default corpora/grid_s1)
+// --long    the full soaks: one hour natively, ten minutes through the worklet
+//           (default: ten minutes natively, one minute in the worklet)
+// --quick   fewer repetitions (a smoke run)
+// Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
+// (git-ignored); the wlipsync profile is copied there from ../shared/peers.
+import { spawnSync } from 'node:child_process';
+import { copyFileSync, existsSync, mkdirSync, readFileSync, statSync, writeFileSync } from 'node:fs';
+import { cpus, loadavg } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { gzipSync } from 'node:zlib';
+import { startServer } from './serve.mjs';
+import { analyseLatency } from './latency.mjs';
+import { printTable, targetsOf } from './report.mjs';
+
+const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
+const work = join(repo, 'bench/.work');
+const RATE = 48000;
+
+function parseArgs(argv) {
+  const o = { model: process.env.LIPSYNC_MODEL ?? join(repo, 'models/default.lsm'), corpus: join(repo, 'corpora/grid_s1'), long: false, quick: false, skip: new Set() };
+  for (let i = 0; i < argv.length; i++) {
+    const a = argv[i];
+    if (a === '--model') o.model = resolve(argv[++i]);
+    else if (a === '--corpus') o.corpus = resolve(argv[++i]);
+    else if (a === '--long') o.long = true;
+    else if (a === '--quick') o.quick = true;
+    else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
+    else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
+  }
+  return o;
+}
+
+function step(text) {
+  console.log(`\n== ${text}`);
+}
+
+function run(cmd, args, opts = {}) {
+  const started = Date.now();
+  const r = spawnSync(cmd, args, { cwd: repo, stdio: opts.capture ? ['ignore', 'pipe', 'inherit'] : 'inherit', encoding: 'utf8', env: { ...process.env, ...opts.env } });
+  if (r.error) throw new Error(`${cmd}: ${r.error.message}`);
+  if (r.status !== 0 && !opts.allowFail) throw new Error(`${cmd} ${args.join(' ')} exited with ${r.status}`);
+  return { ok: r.status === 0, stdout: r.stdout ?? '', seconds: (Date.now() - started) / 1000 };
+}
+
+// ---- inputs -------------------------------------------------------------------------------
+
+const SENTENCES = [
+  'The quick brown fox jumps over the lazy dog.',
+  'Bin blue at F two now. Place green by D seven soon.',
+  'She sells sea shells by the sea shore, and the shells she sells are surely sea shells.',
+  'Lay white with J four please. A big pot of hot soup was set on the table.',
+  'How much wood would a woodchuck chuck if a woodchuck could chuck wood.',
+].join(' ');
+
+function readWav16(path) {
+  const b = readFileSync(path);
+  let pos = 12;
+  let rate = 0;
+  while (pos + 8 <= b.length) {
+    const id = b.toString('latin1', pos, pos + 4);
+    const size = b.readUInt32LE(pos + 4);
+    if (id === 'fmt ') rate = b.readUInt32LE(pos + 12);
+    if (id === 'data') {
+      const n = Math.floor(Math.min(size, b.length - pos - 8) / 2);
+      const out = new Float32Array(n);
+      for (let i = 0; i < n; i++) out[i] = b.readInt16LE(pos + 8 + 2 * i) / 32768;
+      return { samples: out, rate };
+    }
+    pos += 8 + size + (size & 1);
+  }
+  throw new Error(`${path}: no data chunk`);
+}
+
+function writeWav16(path, samples, rate) {
+  const b = Buffer.alloc(44 + samples.length * 2);
+  b.write('RIFF', 0, 'latin1');
+  b.writeUInt32LE(36 + samples.length * 2, 4);
+  b.write('WAVEfmt ', 8, 'latin1');
+  b.writeUInt32LE(16, 16);
+  b.writeUInt16LE(1, 20);
+  b.writeUInt16LE(1, 22);
+  b.writeUInt32LE(rate, 24);
+  b.writeUInt32LE(rate * 2, 28);
+  b.writeUInt16LE(2, 32);
+  b.writeUInt16LE(16, 34);
+  b.write('data', 36, 'latin1');
+  b.writeUInt32LE(samples.length * 2, 40);
+  for (let i = 0; i < samples.length; i++) b.writeInt16LE(Math.round(Math.max(-1, Math.min(1, samples[i])) * 32767), 44 + 2 * i);
+  writeFileSync(path, b);
+}
+
+/** Bursts after a 4 s lead-in of speech (every engine's adaptation settles on it), over a
+ * -85 dBFS noise floor, so no engine sees digital silence. (At a -65 dBFS floor headaudio's VAD
+ * gate, whose levels sit about 20 dB above dBFS, never closes between bursts.) */
+function burstTrain(burst, lead, rate, count = 8, gapSeconds = 0.9) {
+  const gap = Math.round(gapSeconds * rate);
+  const leadLen = Math.min(lead.length, 4 * rate);
+  const total = leadLen + gap + count * (burst.length + gap);
+  const out = new Float32Array(total);
+  let seed = 12345;
+  for (let i = 0; i < total; i++) {
+    seed = (seed * 1103515245 + 12345) >>> 0;
+    out[i] = ((seed / 2 ** 32) - 0.5) * 0.0002;
+  }
+  for (let i = 0; i < leadLen; i++) out[i] += lead[i];
+  const onsets = [];
+  let at = leadLen + gap;
+  for (let k = 0; k < count; k++) {
+    for (let i = 0; i < burst.length; i++) out[at + i] += burst[i];
+    onsets.push({ onset: at / rate, offset: (at + burst.length) / rate });
+    at += burst.length + gap;
+  }
+  return { samples: out, bursts: onsets };
+}
+
+function prepareInputs() {
+  mkdirSync(work, { recursive: true });
+  const speechRaw = join(work, 'speech_raw.wav');
+  run('espeak-ng', ['-w', speechRaw, SENTENCES]);
+  run('sox', [speechRaw, '-r', String(RATE), '-b', '16', join(work, 'speech48.wav')]);
+  const aahRaw = join(work, 'aah_raw.wav');
+  run('espeak-ng', ['-s', '120', '-w', aahRaw, '[[A:::::::]]']);
+  // Trim espeak's leading and trailing silence so the burst starts where the sound starts.
+  run('sox', [aahRaw, '-r', String(RATE), '-b', '16', join(work, 'aah48.wav'), 'silence', '1', '0.002', '-45d', 'reverse', 'silence', '1', '0.002', '-45d', 'reverse']);
+  run('sox', ['-n', '-r', String(RATE), '-b', '16', join(work, 'tone48.wav'), 'synth', '0.4', 'sawtooth', '150', 'vol', '0.3', 'fade', '0.005', '0.4', '0.005']);
+  const lead = readWav16(join(work, 'speech48.wav')).samples;
+  const inputs = {};
+  for (const [name, file] of [['aah', 'aah48.wav'], ['tone', 'tone48.wav']]) {
+    const burst = readWav16(join(work, file)).samples;
+    const train = burstTrain(burst, lead, RATE);
+    writeWav16(join(work, `${name === 'aah' ? 'aah' : 'tone'}_bursts48.wav`), train.samples, RATE);
+    inputs[name] = { bursts: train.bursts, burstSeconds: burst.length / RATE };
+  }
+  return inputs;
+}
+
+// ---- native -------------------------------------------------------------------------------
+
+function native(opts, haveModel) {
+  step('native pipeline (cargo bench --bench pipeline)');
+  const json = join(work, 'native.json');
+  run('cargo', ['bench', '--bench', 'pipeline'], { env: { BENCH_JSON: json, BENCH_AUDIO: join(work, 'speech48.wav'), ...(haveModel ? { LIPSYNC_MODEL: opts.model } : { LIPSYNC_MODEL: join(work, 'no-model.lsm') }) } });
+  const out = JSON.parse(readFileSync(json, 'utf8'));
+  if (haveModel) {
+    const seconds = opts.long ? 3600 : opts.quick ? 60 : 600;
+    step(`native soak: ${seconds} s of audio through the streaming decoder`);
+    const soakJson = join(work, 'soak.json');
+    const r = run('cargo', ['test', '--release', '--test', 'soak_streaming', '--', '--ignored', '--nocapture'], { env: { LIPSYNC_MODEL: opts.model, SOAK_SECONDS: String(seconds), SOAK_JSON: soakJson }, allowFail: true });
+    out.soak = existsSync(soakJson) ? JSON.parse(readFileSync(soakJson, 'utf8')) : null;
+    if (out.soak) out.soak.passed = r.ok;
+  }
+  return out;
+}
+
+function training(opts) {
+  if (!existsSync(join(opts.corpus, 'index.csv'))) {
+    console.log(`training bench skipped: no corpus at ${opts.corpus} (build it with tools/import_grid/run.sh or pass --corpus DIR)`);
+    return { skipped: `no corpus at ${opts.corpus}` };
+  }
+  step(`training time on ${opts.corpus}`);
+  run('cargo', ['build', '--release', '--bin', 'lipsync']);
+  const summary = join(work, 'train-summary.json');
+  const r = run(join(repo, 'target/release/lipsync'), ['train', '--corpus', opts.corpus, '--out', join(work, 'trained.lsm'), '--summary', summary]);
+  const s = JSON.parse(readFileSync(summary, 'utf8'));
+  return { corpus: opts.corpus, wallSeconds: r.seconds, trainSeconds: s.seconds, clips: s.clips, faceFrames: s.face_frames, audioSeconds: s.face_frames / 25, cpus: cpus().length };
+}
+
+// ---- browser ------------------------------------------------------------------------------
+
+function sizes(modelPath) {
+  const wasm = readFileSync(join(work, 'pkg/lipsync_hmm_bg.wasm'));
+  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
+  if (modelPath) {
+    const model = readFileSync(modelPath);
+    out.modelBytes = model.length;
+    out.modelGzipBytes = gzipSync(model, { level: 9 }).length;
+  }
+  return out;
+}
+
+async function browser(opts, inputs) {
+  step('wasm build (wasm-pack, into bench/.work/pkg)');
+  run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', 'bench/.work/pkg', '--no-typescript', '--release']);
+  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
+  const profile = join(peers, 'wlipsync-example-profile.json');
+  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
+  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
+  copyFileSync(opts.model, join(work, 'model.lsm'));
+
+  step('browser: headless Chromium');
+  const { chromium } = await import('@playwright/test');
+  const server = await startServer(repo);
+  const browserApp = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'],
+  });
+  try {
+    const page = await browserApp.newPage();
+    page.on('console', (m) => console.log(`  [page] ${m.text()}`));
+    page.on('pageerror', (e) => console.log(`  [page error] ${e.message}`));
+    await page.goto(`${server.url}/index.html`);
+    await page.waitForFunction(() => window.benchReady === true);
+    const soakSeconds = opts.long ? 600 : opts.quick ? 10 : 60;
+    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, soakSeconds };
+    const result = await page.evaluate((c) => window.runBench(c), cfg);
+    result.latency = {};
+    for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
+    writeFileSync(join(work, 'traces.json'), JSON.stringify({ traces: result.traces, inputs }));
+    delete result.traces;
+    return result;
+  } finally {
+    await browserApp.close();
+    server.close();
+  }
+}
+
+// ---- main ---------------------------------------------------------------------------------
+
+async function main() {
+  const opts = parseArgs(process.argv.slice(2));
+  const haveModel = existsSync(opts.model);
+  if (!haveModel) {
+    console.log(`no model at ${opts.model}: pass --model PATH or set LIPSYNC_MODEL (a GRID-trained model is made by 'lipsync train'); only the front end and the sizes are measured`);
+  }
+  const load = { before: loadavg() };
+  const results = { generatedAt: new Date().toISOString(), machine: { cpus: cpus().length, cpuModel: cpus()[0]?.model }, model: haveModel ? { path: opts.model, bytes: statSync(opts.model).size } : null };
+  step('inputs (espeak-ng, sox)');
+  const inputs = prepareInputs();
+  results.inputs = inputs;
+  if (!opts.skip.has('native')) results.native = native(opts, haveModel);
+  if (!opts.skip.has('training')) results.training = training(opts);
+  if (!opts.skip.has('browser') && haveModel) {
+    results.browser = await browser(opts, inputs);
+    results.sizes = sizes(opts.model);
+  }
+  load.after = loadavg();
+  results.machine.loadAverage = load;
+  results.targets = targetsOf(results);
+  writeFileSync(join(repo, 'bench/results.json'), `${JSON.stringify(results, null, 2)}\n`);
+  printTable(results);
+  console.log(`\nwrote bench/results.json (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
+}
+
+main().catch((err) => {
+  console.error(`bench: ${err.message}`);
+  process.exit(1);
+});
