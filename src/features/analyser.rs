@@ -129,8 +129,17 @@ impl FrameAnalyser {
     /// [`FrameTiming::phase`].
     pub fn analyse(&mut self, samples: &[f32], phase: f64) -> RawFrame {
         let (window, inverse_power) = self.windows.get(phase);
+        // The window-weighted mean is removed first, so the windowed frame has no DC: a DC
+        // offset (cheap converters, some microphones) would otherwise count as energy in every
+        // frame, and pauses would look voiced.
+        let (mut weighted, mut weight) = (0.0f32, 0.0f32);
+        for (&x, &w) in samples.iter().zip(window) {
+            weighted += x * w;
+            weight += w;
+        }
+        let mean = if weight > 0.0 { weighted / weight } else { 0.0 };
         for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(window) {
-            *dst = x * w;
+            *dst = (x - mean) * w;
         }
         self.spectrum.compute(&self.frame, &mut self.power);
 
