@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use criterion::{BenchmarkId, Criterion, Throughput};
 use lipsync_hmm::audio::{decode_file, Audio};
 use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_voicing};
+use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{
     realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, FRAMES_PER_FACE,
 };
@@ -257,8 +258,10 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
         model.clone(),
         rate,
         realtime::adaptive(),
-        smoothing.clone(),
-        2,
+        RealtimeOptions {
+            smoothing: smoothing.clone(),
+            ..RealtimeOptions::default()
+        },
     ) {
         Ok(mut synth) => {
             let mut best = (f64::MAX, 0.0, 0.0, 0);
@@ -389,8 +392,10 @@ fn run_criterion(input: &Input, model: Option<&Model>) {
             model.clone(),
             rate,
             realtime::adaptive(),
-            smoothing.clone(),
-            2,
+            RealtimeOptions {
+                smoothing: smoothing.clone(),
+                ..RealtimeOptions::default()
+            },
         ) {
             group.bench_with_input(BenchmarkId::new("realtime", rate), clip, |b, s| {
                 b.iter(|| {

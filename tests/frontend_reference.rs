@@ -67,7 +67,11 @@ fn matches_librosa_reference_at_16k() {
     let (samples, rate) = read_wav(&fixture("reference_16k.wav"));
     assert_eq!(rate, reference.sample_rate);
 
-    let cfg = FrontEndConfig::default();
+    // librosa has no per-frame DC removal; everything else is the default front end.
+    let cfg = FrontEndConfig {
+        remove_dc: false,
+        ..FrontEndConfig::default()
+    };
     let p = &reference.params;
     assert_eq!(
         (

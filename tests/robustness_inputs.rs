@@ -10,6 +10,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lipsync_hmm::audio::{decode_bytes, decode_file, AudioError};
+use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{
     realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, Source, SynthError,
 };
@@ -106,8 +107,7 @@ fn live(samples: &[f32], rate: u32) -> Vec<FaceFrame> {
         samples,
         rate,
         realtime::adaptive(),
-        SmoothingSettings::default(),
-        2,
+        RealtimeOptions::default(),
     )
     .expect("real-time synthesis")
 }

@@ -5,10 +5,10 @@
 
 mod robustness_support;
 
+use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{realtime, run_realtime, FaceFrame, RealtimeDecoder, RealtimeSynth};
 use lipsync_hmm::features::{analyse, Normalisation, StreamFrame, StreamingFrontEnd};
 use lipsync_hmm::model::Model;
-use lipsync_hmm::smoothing::SmoothingSettings;
 use proptest::prelude::*;
 use robustness_support::*;
 use std::sync::OnceLock;
@@ -49,8 +49,8 @@ fn live_faces(
     norm: Normalisation,
     sizes: &[usize],
 ) -> Vec<FaceFrame> {
-    let mut synth = RealtimeSynth::new(model.clone(), rate, norm, SmoothingSettings::default(), 2)
-        .expect("synth");
+    let mut synth =
+        RealtimeSynth::new(model.clone(), rate, norm, RealtimeOptions::default()).expect("synth");
     let mut out = Vec::new();
     for block in blocks(samples, sizes) {
         synth.push(block, &mut |f: &FaceFrame| out.push(*f));
@@ -112,7 +112,7 @@ proptest! {
         let rate = 16_000;
         let samples = audio(rate, 3.0);
         let batch = analyse(&samples, rate, &model.frontend).expect("analyse");
-        let mut decoder = RealtimeDecoder::new(model, 2, SmoothingSettings::default());
+        let mut decoder = RealtimeDecoder::new(model, RealtimeOptions::default());
         let from_batch: Vec<FaceFrame> = batch
             .features
             .iter()
@@ -144,7 +144,7 @@ proptest! {
         let rate = 48_000;
         let samples = audio(rate, 3.0);
         let reference = run_realtime(
-            model, &samples, rate, realtime::adaptive(), SmoothingSettings::default(), 2,
+            model, &samples, rate, realtime::adaptive(), RealtimeOptions::default(),
         ).expect("run_realtime");
         let streamed = live_faces(model, &samples, rate, realtime::adaptive(), &sizes);
         prop_assert!(reference.len() >= streamed.len());

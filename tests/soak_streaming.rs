@@ -14,10 +14,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::time::Instant;
 
+use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{realtime, FaceFrame, RealtimeSynth};
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::model::{from_bytes, Model};
-use lipsync_hmm::smoothing::SmoothingSettings;
 use robustness_support::tiny_model;
 
 struct Counting;
@@ -107,8 +107,7 @@ fn soak(model: Model, seconds: u64, (stretches, stretch_seconds): (u64, f32)) ->
         model,
         RATE,
         realtime::adaptive(),
-        SmoothingSettings::default(),
-        2,
+        RealtimeOptions::default(),
     )
     .expect("synth");
     let total_samples = seconds * u64::from(RATE);

@@ -93,6 +93,7 @@ pub struct FrameAnalyser {
     log_mel: Vec<f32>,
     cepstra: Vec<f32>,
     floor: f32,
+    remove_dc: bool,
 }
 
 impl FrameAnalyser {
@@ -111,6 +112,7 @@ impl FrameAnalyser {
             log_mel: vec![0.0; cfg.mel_bands],
             cepstra: cepstral_matrix(cfg),
             floor: cfg.power_floor,
+            remove_dc: cfg.remove_dc,
         }
     }
 
@@ -137,7 +139,11 @@ impl FrameAnalyser {
             weighted += x * w;
             weight += w;
         }
-        let mean = if weight > 0.0 { weighted / weight } else { 0.0 };
+        let mean = if self.remove_dc && weight > 0.0 {
+            weighted / weight
+        } else {
+            0.0
+        };
         for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(window) {
             *dst = (x - mean) * w;
         }

@@ -90,6 +90,10 @@ pub struct FrontEndConfig {
     pub mean_scope: MeanScope,
     /// Silence detector settings.
     pub silence: SilenceConfig,
+    /// Subtract each frame's window-weighted mean before the FFT, so a DC offset (cheap
+    /// converters, some microphones) does not count as energy and make pauses look voiced.
+    /// librosa and HTK do not; the reference test turns it off.
+    pub remove_dc: bool,
 }
 
 impl Default for FrontEndConfig {
@@ -107,6 +111,7 @@ impl Default for FrontEndConfig {
             causal_deltas: false,
             mean_scope: MeanScope::VoicedFrames,
             silence: SilenceConfig::default(),
+            remove_dc: true,
         }
     }
 }
