@@ -17,11 +17,14 @@ use std::sync::OnceLock;
 fn blocks<'a>(samples: &'a [f32], sizes: &'a [usize]) -> impl Iterator<Item = &'a [f32]> {
     let mut at = 0;
     let mut k = 0;
+    // Empty blocks are legal input, but a list of only empty blocks would never end.
+    let all_empty = sizes.iter().all(|&s| s == 0);
     std::iter::from_fn(move || {
         if at >= samples.len() {
             return None;
         }
-        let n = sizes[k % sizes.len()].min(samples.len() - at);
+        let wanted = if all_empty { 1 } else { sizes[k % sizes.len()] };
+        let n = wanted.min(samples.len() - at);
         k += 1;
         let block = &samples[at..at + n];
         at += n;
