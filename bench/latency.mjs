@@ -27,16 +27,20 @@ export function analyseLatency(traces, bursts, rate) {
         continue;
       }
       const half = baseline + 0.5 * (peak - baseline);
+      // First visible movement (10 % of the way), to tell detection from the opening's rise.
+      let qMove = index(onset);
+      while (qMove < trace.length && trace[qMove] < baseline + 0.1 * (peak - baseline)) qMove++;
       let qOn = index(onset);
       while (qOn < trace.length && trace[qOn] < half) qOn++;
       let qOff = Math.max(qOn, index(offset));
       while (qOff < trace.length && trace[qOff] >= half) qOff++;
-      per.push({ onset, responded: true, onsetLagMs: (timeOf(qOn) - onset) * 1000, releaseLagMs: (timeOf(qOff) - offset) * 1000, peak, baseline });
+      per.push({ onset, responded: true, moveLagMs: (timeOf(qMove) - onset) * 1000, onsetLagMs: (timeOf(qOn) - onset) * 1000, releaseLagMs: (timeOf(qOff) - offset) * 1000, peak, baseline });
     }
     const ok = per.filter((b) => b.responded);
     out[engine] = {
       bursts: bursts.length,
       responded: ok.length,
+      moveLagMs: median(ok.map((b) => b.moveLagMs)),
       onsetLagMs: median(ok.map((b) => b.onsetLagMs)),
       releaseLagMs: median(ok.map((b) => b.releaseLagMs)),
       perBurst: per,

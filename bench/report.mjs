@@ -58,15 +58,15 @@ export function printTable(r) {
   const b = r.browser;
   const w = workletPer40(r);
   if (b && w) {
-    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
+    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | first movement / onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
     for (const e of ENGINES) {
       const pf = b.perFrame[e];
       const la = b.latency.aah[e];
       const lt = b.latency.tone[e];
-      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
+      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.moveLagMs, 0)} / ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
     }
     const lu = b.latency.aah.ours_unsmoothed;
-    if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
+    if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.moveLagMs, 0)} / ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
     const fm = b.fileMode;
     lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
     lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);

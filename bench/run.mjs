@@ -10,6 +10,8 @@
 // --long    the full soaks: one hour natively, ten minutes through the worklet
 //           (default: ten minutes natively, one minute in the worklet)
 // --quick   fewer repetitions (a smoke run)
+// --out     where to write the results (default bench/results.json)
+// --simd    build the wasm with +simd128 (separate target dir and bench/.work/pkg-simd)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
 // (git-ignored); the wlipsync profile is copied there from ../shared/peers.
 import { spawnSync } from 'node:child_process';
@@ -27,13 +29,15 @@ const work = join(repo, 'bench/.work');
 const RATE = 48000;
 
 function parseArgs(argv) {
-  const o = { model: process.env.LIPSYNC_MODEL ?? join(repo, 'models/default.lsm'), corpus: join(repo, 'corpora/grid_s1'), long: false, quick: false, skip: new Set() };
+  const o = { model: process.env.LIPSYNC_MODEL ?? join(repo, 'models/default.lsm'), corpus: join(repo, 'corpora/grid_s1'), long: false, quick: false, skip: new Set(), out: join(repo, 'bench/results.json') };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     if (a === '--model') o.model = resolve(argv[++i]);
     else if (a === '--corpus') o.corpus = resolve(argv[++i]);
     else if (a === '--long') o.long = true;
     else if (a === '--quick') o.quick = true;
+    else if (a === '--simd') o.simd = true;
+    else if (a === '--out') o.out = resolve(argv[++i]);
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
   }
@@ -177,8 +181,11 @@ function training(opts) {
 
 // ---- browser ------------------------------------------------------------------------------
 
-function sizes(modelPath) {
-  const wasm = readFileSync(join(work, 'pkg/lipsync_hmm_bg.wasm'));
+const pkgDir = (opts) => (opts.simd ? 'bench/.work/pkg-simd' : 'bench/.work/pkg');
+
+function sizes(opts) {
+  const modelPath = opts.model;
+  const wasm = readFileSync(join(repo, pkgDir(opts), 'lipsync_hmm_bg.wasm'));
   const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
   if (modelPath) {
     const model = readFileSync(modelPath);
@@ -189,8 +196,9 @@ function sizes(modelPath) {
 }
 
 async function browser(opts, inputs) {
-  step('wasm build (wasm-pack, into bench/.work/pkg)');
-  run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', 'bench/.work/pkg', '--no-typescript', '--release']);
+  step(`wasm build (wasm-pack${opts.simd ? ', +simd128' : ''}, into ${pkgDir(opts)})`);
+  const simdEnv = opts.simd ? { RUSTFLAGS: '-C target-feature=+simd128', CARGO_TARGET_DIR: join(repo, 'target/simd') } : {};
+  run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', pkgDir(opts), '--no-typescript', '--release'], { env: simdEnv });
   const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
   const profile = join(peers, 'wlipsync-example-profile.json');
   if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
@@ -199,7 +207,7 @@ async function browser(opts, inputs) {
 
   step('browser: headless Chromium');
   const { chromium } = await import('@playwright/test');
-  const server = await startServer(repo);
+  const server = await startServer(repo, pkgDir(opts));
   const browserApp = await chromium.launch({
     executablePath: '/usr/bin/chromium',
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'],
@@ -241,14 +249,15 @@ async function main() {
   if (!opts.skip.has('training')) results.training = training(opts);
   if (!opts.skip.has('browser') && haveModel) {
     results.browser = await browser(opts, inputs);
-    results.sizes = sizes(opts.model);
+    results.sizes = sizes(opts);
+    results.sizes.simd128 = Boolean(opts.simd);
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
   results.targets = targetsOf(results);
-  writeFileSync(join(repo, 'bench/results.json'), `${JSON.stringify(results, null, 2)}\n`);
+  writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
   printTable(results);
-  console.log(`\nwrote bench/results.json (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
+  console.log(`\nwrote ${opts.out} (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
 }
 
 main().catch((err) => {

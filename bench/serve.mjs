@@ -16,9 +16,9 @@ const types = {
   '.wav': 'audio/wav',
 };
 
-export function startServer(repoRoot) {
+export function startServer(repoRoot, pkgDir = 'bench/.work/pkg') {
   const mounts = [
-    { prefix: '/pkg/', dir: join(repoRoot, 'bench/.work/pkg') },
+    { prefix: '/pkg/', dir: join(repoRoot, pkgDir) },
     { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },
     { prefix: '/node_modules/wlipsync/', dir: join(repoRoot, 'node_modules/wlipsync') },
     { prefix: '/node_modules/@met4citizen/headaudio/', dir: join(repoRoot, 'node_modules/@met4citizen/headaudio') },

@@ -471,6 +471,23 @@ fn a_truncated_wav_is_refused_with_the_numbers() {
     );
 }
 
+/// Found by fuzzing (fuzz/fuzz_targets/wav_decoder.rs): 85 bytes whose FLAC picture block
+/// claimed 2.8 GB, which symphonia allocated before reading.
+#[test]
+fn a_flac_picture_claiming_gigabytes_is_refused_before_allocating() {
+    let bytes: [u8; 85] = [
+        82, 73, 142, 1, 102, 76, 97, 67, 6, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166,
+        166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166,
+        166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166, 166,
+        166, 166, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 43, 248, 109, 255, 255, 255, 255, 102, 109, 0, 0,
+        0, 0, 1, 0, 0, 255,
+    ];
+    match decode_bytes(&bytes, Some("wav")) {
+        Err(AudioError::Malformed(why)) => assert!(why.contains("FLAC metadata block"), "{why}"),
+        other => panic!("expected a malformed-FLAC error, got {other:?}"),
+    }
+}
+
 #[test]
 fn a_text_file_renamed_wav_is_not_audio() {
     let text = b"id,speaker,language\nthis is not audio at all\n".repeat(40);

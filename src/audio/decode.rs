@@ -423,6 +423,7 @@ fn decode_with_symphonia(
 
 #[cfg(not(target_arch = "wasm32"))]
 fn decode_with_symphonia(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio, AudioError> {
+    check_flac_metadata(bytes)?;
     let source = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
     let mut hint = Hint::new();
     if let Some(ext) = hint_extension {
@@ -544,6 +545,118 @@ fn decode_with_symphonia(bytes: &[u8], hint_extension: Option<&str>) -> Result<A
         samples,
         sample_rate,
     })
+}
+
+/// symphonia's FLAC reader allocates whatever a picture or comment length field claims before
+/// reading it: up to 4 GB each, from a file of a few bytes (found by fuzzing). Its probe looks for
+/// the `fLaC` marker anywhere in the data, so every marker's metadata chain is checked here, and
+/// a claim larger than what its block holds is refused.
+#[cfg(not(target_arch = "wasm32"))]
+fn check_flac_metadata(bytes: &[u8]) -> Result<(), AudioError> {
+    let mut from = 0;
+    while let Some(found) = bytes[from..].windows(4).position(|w| w == b"fLaC") {
+        let marker = from + found;
+        check_flac_blocks(&bytes[marker + 4..])?;
+        from = marker + 1;
+    }
+    Ok(())
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn check_flac_blocks(data: &[u8]) -> Result<(), AudioError> {
+    let mut pos = 0usize;
+    for block in 0usize.. {
+        let Some(header) = data.get(pos..pos + 4) else {
+            return Ok(());
+        };
+        let last = header[0] & 0x80 != 0;
+        let kind = header[0] & 0x7f;
+        let len =
+            usize::from(header[1]) << 16 | usize::from(header[2]) << 8 | usize::from(header[3]);
+        let start = pos + 4;
+        let body = &data[start.min(data.len())..(start + len).min(data.len())];
+        let claims = match kind {
+            4 => vorbis_comment_fits(body),
+            6 => picture_fits(body),
+            _ => Ok(()),
+        };
+        claims.map_err(|(claim, holds)| {
+            AudioError::Malformed(format!(
+                "FLAC metadata block {block} claims a {claim}-byte field but holds {holds} bytes"
+            ))
+        })?;
+        if last {
+            return Ok(());
+        }
+        pos = start + len;
+    }
+    Ok(())
+}
+
+/// Walks length-prefixed fields; `Err((claimed, available))` when one claims more than is left.
+#[cfg(not(target_arch = "wasm32"))]
+struct Fields<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl Fields<'_> {
+    fn u32(&mut self, big_endian: bool) -> Option<usize> {
+        let b: [u8; 4] = self.data.get(self.pos..self.pos + 4)?.try_into().ok()?;
+        self.pos += 4;
+        Some(if big_endian {
+            u32::from_be_bytes(b)
+        } else {
+            u32::from_le_bytes(b)
+        } as usize)
+    }
+
+    /// Reads a length and skips that many bytes; `Ok(false)` when the data ends first.
+    fn skip_field(&mut self, big_endian: bool) -> Result<bool, (usize, usize)> {
+        let Some(len) = self.u32(big_endian) else {
+            return Ok(false);
+        };
+        let left = self.data.len() - self.pos;
+        if len > left {
+            return Err((len, left));
+        }
+        self.pos += len;
+        Ok(true)
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn vorbis_comment_fits(body: &[u8]) -> Result<(), (usize, usize)> {
+    let mut f = Fields { data: body, pos: 0 };
+    if !f.skip_field(false)? {
+        return Ok(());
+    }
+    let Some(count) = f.u32(false) else {
+        return Ok(());
+    };
+    for _ in 0..count.min(body.len() / 4) {
+        if !f.skip_field(false)? {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn picture_fits(body: &[u8]) -> Result<(), (usize, usize)> {
+    let mut f = Fields { data: body, pos: 0 };
+    // Picture type, then the media type and the description.
+    if f.u32(true).is_none() || !f.skip_field(true)? || !f.skip_field(true)? {
+        return Ok(());
+    }
+    // Width, height, depth, colours, then the image data.
+    for _ in 0..4 {
+        if f.u32(true).is_none() {
+            return Ok(());
+        }
+    }
+    f.skip_field(true).map(|_| ())
 }
 
 #[cfg(not(target_arch = "wasm32"))]
