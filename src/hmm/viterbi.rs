@@ -92,7 +92,10 @@ pub fn viterbi_log(
             } else {
                 f32::NEG_INFINITY
             };
-            delta[s] = stay.max(enter) + log_emit[s * symbols + o];
+            // Not `f32::max`: in wasm32 it is a call to `fmaxf` (NaN rules), 17 % of the exact
+            // search's time; the tables hold no NaN, so a comparison gives the same value.
+            let best = if stay >= enter { stay } else { enter };
+            delta[s] = best + log_emit[s * symbols + o];
         }
     }
     if first {
