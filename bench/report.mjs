@@ -28,8 +28,16 @@ export function targetsOf(results) {
     const fastest = Math.min(w.headaudio.median, w.wlipsync.median);
     add('speed vs the fastest peer (peer ms / our ms)', '>= 2x', fastest / w.ours.median, fastest / w.ours.median >= 2, 'x');
   }
+  const nw = results.browser?.nodeWasm;
+  if (nw) {
+    add('real-time step per 40 ms, same wasm in V8 (Node), CPU time, mean', '<= 0.1 ms', nw.live.ours.mean, nw.live.ours.mean <= 0.1, 'ms');
+    const fastestCpu = Math.min(nw.live.headaudio.mean, nw.live.wlipsync.mean);
+    add('speed vs the fastest peer, V8 CPU time', '>= 2x', fastestCpu / nw.live.ours.mean, fastestCpu / nw.live.ours.mean >= 2, 'x');
+  }
   const exact = results.browser?.fileMode?.exact?.timesRealTime;
   add('exact offline synthesis in wasm (Worker)', '>= 100x real time', exact ?? null, exact >= 100, 'x');
+  const exactCpu = nw?.file?.exact?.timesRealTime;
+  add('exact offline synthesis, same wasm in V8, CPU time', '>= 100x real time', exactCpu ?? null, exactCpu >= 100, 'x');
   const onset = results.browser?.latency?.aah?.ours?.onsetLagMs;
   add('onset latency, "aah" bursts (50 % of peak)', '<= 40 ms', onset ?? null, onset <= 40, 'ms');
   const parse = results.browser?.fetchParse?.parse?.p50;
@@ -67,6 +75,12 @@ export function printTable(r) {
     }
     const lu = b.latency.aah.ours_unsmoothed;
     if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.moveLagMs, 0)} / ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
+    const nw = b.nodeWasm;
+    if (nw) {
+      lines.push('', `same wasm and JS in Node ${nw.node} (V8), process CPU time per 40 ms: mean / p99`);
+      lines.push(`| ${ENGINES.map((e) => `${e} ${f(nw.live[e].mean, 3)} / ${f(nw.live[e].p99, 3)} ms`).join(' | ')} |`);
+      lines.push(`file mode: exact ${f(nw.file.exact.timesRealTime, 0)}x, paper ${f(nw.file.paper.timesRealTime, 0)}x, realtime ${f(nw.file.realtime.timesRealTime, 0)}x real time; model parse ${f(nw.parse.p50, 1)} ms`);
+    }
     const fm = b.fileMode;
     lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
     lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);

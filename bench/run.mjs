@@ -23,6 +23,7 @@ import { gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
 import { printTable, targetsOf } from './report.mjs';
+import { nodeWasmBench } from './node-wasm.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const work = join(repo, 'bench/.work');
@@ -205,6 +206,10 @@ async function browser(opts, inputs) {
   copyFileSync(profile, join(work, 'wlipsync-profile.json'));
   copyFileSync(opts.model, join(work, 'model.lsm'));
 
+  step('wasm in Node (same V8, process CPU time)');
+  const speech = readWav16(join(work, 'speech48.wav'));
+  const nodeWasm = opts.simd ? null : nodeWasmBench({ repo, work, samples: speech.samples, rate: speech.rate, runs: opts.quick ? 2 : 5 });
+
   step('browser: headless Chromium');
   const { chromium } = await import('@playwright/test');
   const server = await startServer(repo, pkgDir(opts));
@@ -224,6 +229,7 @@ async function browser(opts, inputs) {
     result.latency = {};
     for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
     writeFileSync(join(work, 'traces.json'), JSON.stringify({ traces: result.traces, inputs }));
+    result.nodeWasm = nodeWasm;
     delete result.traces;
     return result;
   } finally {

@@ -18,7 +18,8 @@ const types = {
 
 export function startServer(repoRoot, pkgDir = 'bench/.work/pkg') {
   const mounts = [
-    { prefix: '/pkg/', dir: join(repoRoot, pkgDir) },
+    // bench/web's modules import the wasm glue as ../.work/pkg/, which resolves to /.work/pkg/.
+    { prefix: '/.work/pkg/', dir: join(repoRoot, pkgDir) },
     { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },
     { prefix: '/node_modules/wlipsync/', dir: join(repoRoot, 'node_modules/wlipsync') },
     { prefix: '/node_modules/@met4citizen/headaudio/', dir: join(repoRoot, 'node_modules/@met4citizen/headaudio') },

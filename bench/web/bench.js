@@ -46,7 +46,7 @@ function ask(port, msg, transfer = []) {
 
 async function loadEngines() {
   const [ourModule, wlipModule, modelBytes, wlipProfile, head] = await Promise.all([
-    WebAssembly.compileStreaming(fetch('/pkg/lipsync_hmm_bg.wasm')),
+    WebAssembly.compileStreaming(fetch('/.work/pkg/lipsync_hmm_bg.wasm')),
     WebAssembly.compileStreaming(fetch('/node_modules/wlipsync/dist/wlipsync.wasm')),
     fetch('/work/model.lsm').then((r) => r.arrayBuffer()),
     fetch('/work/wlipsync-profile.json').then((r) => r.json()),

@@ -5,8 +5,9 @@
 // Each is driven exactly as its own processor drives it; only the AudioWorkletNode wrapper is
 // left out, so all three run on the same samples in the same thread.
 
-import { initSync, LiveSynth, faceStride } from '/pkg/lipsync_hmm.js';
-import { Processor } from '/node_modules/@met4citizen/headaudio/modules/processor.mjs';
+// Relative paths, so the same module loads in the page (bench/serve.mjs maps them) and in Node.
+import { initSync, LiveSynth, faceStride } from '../.work/pkg/lipsync_hmm.js';
+import { Processor } from '../../node_modules/@met4citizen/headaudio/modules/processor.mjs';
 
 let ourWasm = null;
 

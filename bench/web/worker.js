@@ -2,7 +2,7 @@
 // distribution of the three live engines. A Worker has performance.now() (5 us steps when the
 // page is cross-origin isolated), which the AudioWorklet lacks, so percentiles are taken here
 // with the same wasm and the same calls as in the worklet.
-import { initSync, Synthesizer } from '/pkg/lipsync_hmm.js';
+import { initSync, Synthesizer } from '../.work/pkg/lipsync_hmm.js';
 import { OurEngine, HeadEngine, WlipEngine, QUANTUM } from './engines.js';
 
 function stats(values) {
