@@ -28,8 +28,16 @@ export function targetsOf(results) {
     const fastest = Math.min(w.headaudio.median, w.wlipsync.median);
     add('speed vs the fastest peer (peer ms / our ms)', '>= 2x', fastest / w.ours.median, fastest / w.ours.median >= 2, 'x');
   }
+  const nw = results.browser?.nodeWasm;
+  if (nw) {
+    add('real-time step per 40 ms, same wasm in V8 (Node), CPU time, mean', '<= 0.1 ms', nw.live.ours.mean, nw.live.ours.mean <= 0.1, 'ms');
+    const fastestCpu = Math.min(nw.live.headaudio.mean, nw.live.wlipsync.mean);
+    add('speed vs the fastest peer, V8 CPU time', '>= 2x', fastestCpu / nw.live.ours.mean, fastestCpu / nw.live.ours.mean >= 2, 'x');
+  }
   const exact = results.browser?.fileMode?.exact?.timesRealTime;
   add('exact offline synthesis in wasm (Worker)', '>= 100x real time', exact ?? null, exact >= 100, 'x');
+  const exactCpu = nw?.file?.exact?.timesRealTime;
+  add('exact offline synthesis, same wasm in V8, CPU time', '>= 100x real time', exactCpu ?? null, exactCpu >= 100, 'x');
   const onset = results.browser?.latency?.aah?.ours?.onsetLagMs;
   add('onset latency, "aah" bursts (50 % of peak)', '<= 40 ms', onset ?? null, onset <= 40, 'ms');
   const parse = results.browser?.fetchParse?.parse?.p50;
@@ -58,15 +66,21 @@ export function printTable(r) {
   const b = r.browser;
   const w = workletPer40(r);
   if (b && w) {
-    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
+    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | first movement / onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
     for (const e of ENGINES) {
       const pf = b.perFrame[e];
       const la = b.latency.aah[e];
       const lt = b.latency.tone[e];
-      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
+      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.moveLagMs, 0)} / ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
     }
     const lu = b.latency.aah.ours_unsmoothed;
-    if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
+    if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.moveLagMs, 0)} / ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
+    const nw = b.nodeWasm;
+    if (nw) {
+      lines.push('', `same wasm and JS in Node ${nw.node} (V8), process CPU time per 40 ms: mean / p99`);
+      lines.push(`| ${ENGINES.map((e) => `${e} ${f(nw.live[e].mean, 3)} / ${f(nw.live[e].p99, 3)} ms`).join(' | ')} |`);
+      lines.push(`file mode: exact ${f(nw.file.exact.timesRealTime, 0)}x, paper ${f(nw.file.paper.timesRealTime, 0)}x, realtime ${f(nw.file.realtime.timesRealTime, 0)}x real time; model parse ${f(nw.parse.p50, 1)} ms`);
+    }
     const fm = b.fileMode;
     lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
     lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);
