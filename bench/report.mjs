@@ -19,6 +19,28 @@ export function workletPer40(results) {
   return out;
 }
 
+/** The worklet soak: face rate, how far faces lag the audio clock, memory. */
+export function soakSummary(b) {
+  const reps = b?.soak?.reports;
+  if (!reps?.length) return null;
+  const perFace = b.sampleRate * 0.04;
+  const lags = reps.map((r) => Math.floor((r.quanta * 128) / perFace) - r.faces);
+  const last = reps[reps.length - 1];
+  const seconds = (last.quanta * 128) / b.sampleRate;
+  return {
+    reports: reps.length,
+    seconds,
+    faces: last.faces,
+    facesPerSecond: last.faces / seconds,
+    lagMin: Math.min(...lags),
+    lagMax: Math.max(...lags),
+    memoryFirst: reps[0].memoryBytes,
+    memoryLast: last.memoryBytes,
+    dropped: last.dropped,
+    cpuPer40: last.cpuMs / (seconds / 0.04),
+  };
+}
+
 export function targetsOf(results) {
   const t = [];
   const w = workletPer40(results);
@@ -42,6 +64,10 @@ export function targetsOf(results) {
   add('onset latency, "aah" bursts (50 % of peak)', '<= 40 ms', onset ?? null, onset <= 40, 'ms');
   const parse = results.browser?.fetchParse?.parse?.p50;
   add('model parse (Worker, median)', '<= 20 ms', parse ?? null, parse <= 20, 'ms');
+  const sk = soakSummary(results.browser);
+  if (sk) add(`worklet soak ${Math.round(sk.seconds)} s: faces lag the audio clock by a constant (spread in faces), memory flat`, 'spread <= 1, memory unchanged', sk.lagMax - sk.lagMin, sk.lagMax - sk.lagMin <= 1 && sk.memoryFirst === sk.memoryLast, 'faces');
+  const ns = results.native?.soak;
+  if (ns) add(`native soak ${ns.audio_seconds} s: no allocation, delay spread (ms)`, '0 allocations, spread <= 2.67 ms', ns.delay_max_ms - ns.delay_min_ms, ns.allocations_while_streaming === 0 && ns.delay_max_ms - ns.delay_min_ms <= 2.67 + 1e-6, 'ms');
   const gz = results.sizes?.wasmGzipBytes;
   add('wasm gzipped', '<= 400 KB', gz === undefined ? null : gz / 1000, gz <= 400_000, 'KB');
   return t;
@@ -85,14 +111,9 @@ export function printTable(r) {
     lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
     lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);
     if (r.sizes) lines.push(`sizes: wasm ${f(r.sizes.wasmBytes / 1000, 0)} KB (${f(r.sizes.wasmGzipBytes / 1000, 0)} KB gzipped), model ${f(r.sizes.modelBytes / 1000, 0)} KB (${f(r.sizes.modelGzipBytes / 1000, 0)} KB gzipped)`);
-    if (b.soak) {
-      const reps = b.soak.reports;
-      const last = reps[reps.length - 1];
-      const first = reps[0];
-      if (last) {
-        const seconds = last.frame / b.sampleRate;
-        lines.push(`worklet soak: ${f(seconds, 0)} s real time, ${last.faces} faces (${f(last.faces / seconds, 3)} per s), wasm memory ${first.memoryBytes} -> ${last.memoryBytes} bytes, ${last.dropped} dropped, ${f(last.cpuMs / (seconds / 0.04), 3)} ms CPU per 40 ms`);
-      }
+    const sk = soakSummary(b);
+    if (sk) {
+      lines.push(`worklet soak: ${f(sk.seconds, 0)} s of real time, ${sk.faces} faces (${f(sk.facesPerSecond, 4)} per s); faces behind the audio clock ${sk.lagMin}..${sk.lagMax} over ${sk.reports} reports; wasm memory ${sk.memoryFirst} -> ${sk.memoryLast} bytes; ${sk.dropped} dropped; ${f(sk.cpuPer40, 3)} ms CPU per 40 ms (summed Date.now() deltas)`);
     }
   }
   lines.push('', '| target | wanted | measured | met |', '|---|---|---:|---|');

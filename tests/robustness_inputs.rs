@@ -488,6 +488,29 @@ fn a_flac_picture_claiming_gigabytes_is_refused_before_allocating() {
     }
 }
 
+/// Found by fuzzing: junk bytes, then a WAV whose sample rate is 0. The WAV fast path does not
+/// see it (the file does not start with RIFF); symphonia's scan finds it and used to panic.
+#[test]
+fn a_wav_with_rate_zero_behind_junk_is_an_error_not_a_panic() {
+    let mut wav = wav_i16(&[0.1, 0.2, 0.3, 0.4], 16_000, 1);
+    wav[24..28].copy_from_slice(&0u32.to_le_bytes());
+    let mut bytes = b"RI\x8e\x01}\x00\x00".to_vec();
+    bytes.extend_from_slice(&wav);
+    for hint in [Some("wav"), None] {
+        match decode_bytes(&bytes, hint) {
+            Err(AudioError::Malformed(why)) => assert!(why.contains("gave up"), "{why}"),
+            other => panic!("expected a malformed-stream error, got {other:?}"),
+        }
+    }
+    let dir = model_dir();
+    let run = synth_cli(&dir, &write(&dir, "junk.wav", &bytes), &[]);
+    assert!(
+        !run.ok && run.stderr.contains("malformed audio"),
+        "{}",
+        run.stderr
+    );
+}
+
 #[test]
 fn a_text_file_renamed_wav_is_not_audio() {
     let text = b"id,speaker,language\nthis is not audio at all\n".repeat(40);

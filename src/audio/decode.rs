@@ -424,6 +424,48 @@ fn decode_with_symphonia(
 #[cfg(not(target_arch = "wasm32"))]
 fn decode_with_symphonia(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio, AudioError> {
     check_flac_metadata(bytes)?;
+    quietly_catching_panics(|| symphonia_decode(bytes, hint_extension)).unwrap_or_else(|why| {
+        Err(AudioError::Malformed(format!(
+            "the decoder gave up on this stream ({why})"
+        )))
+    })
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+thread_local! {
+    static CATCHING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic into `Err(message)` without printing it. symphonia panics on some
+/// malformed streams (found by fuzzing: a WAV with a sample rate of 0 behind a few junk bytes
+/// makes `TimeBase::new` panic), and a bad file must give an error, not a crash. The panic hook
+/// is wrapped once: it stays silent only while this thread is inside `f`, and otherwise hands
+/// every panic to the hook that was there before.
+#[cfg(not(target_arch = "wasm32"))]
+fn quietly_catching_panics<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    static WRAP_HOOK: std::sync::Once = std::sync::Once::new();
+    WRAP_HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !CATCHING.with(|c| c.get()) {
+                previous(info);
+            }
+        }));
+    });
+    let outer = CATCHING.with(|c| c.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    CATCHING.with(|c| c.set(outer));
+    result.map_err(|payload| {
+        payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "internal error".into())
+    })
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn symphonia_decode(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio, AudioError> {
     let source = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
     let mut hint = Hint::new();
     if let Some(ext) = hint_extension {
