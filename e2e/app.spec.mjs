@@ -40,13 +40,34 @@ async function mouthSignature(page) {
     const w = Math.round(0.9 * scale);
     const h = Math.round(0.6 * scale);
     const { data } = ctx.getImageData(Math.round(cx - 0.45 * scale), Math.round(cy + 0.5 * scale), w, h);
-    // Pixels of the mouth interior colour (face.js COLOURS.mouth, #3a0f16).
+    // Pixels of the mouth interior and of the teeth (face.js COLOURS.mouth #3a0f16, teeth #f3efe6):
+    // a small opening shows teeth rather than interior, so the two together measure the opening.
+    const near = (i, [r, g, b]) => Math.abs(data[i] - r) + Math.abs(data[i + 1] - g) + Math.abs(data[i + 2] - b) < 30;
     let interior = 0;
+    let teeth = 0;
     for (let i = 0; i < data.length; i += 4) {
-      if (Math.abs(data[i] - 0x3a) + Math.abs(data[i + 1] - 0x0f) + Math.abs(data[i + 2] - 0x16) < 30) interior++;
+      if (near(i, [0x3a, 0x0f, 0x16])) interior++;
+      if (near(i, [0xf3, 0xef, 0xe6])) teeth++;
     }
-    return interior / (w * h);
+    // The lip height of the shape on the canvas now (points 62 and 66 are entries 14 and 18).
+    const shown = window.lipsync.shownShape();
+    return { interior: interior / (w * h), opening: (interior + teeth) / (w * h), lipHeight: shown[37] - shown[29] };
   });
+}
+
+function pearson(xs, ys) {
+  const mean = (v) => v.reduce((a, b) => a + b, 0) / v.length;
+  const mx = mean(xs);
+  const my = mean(ys);
+  let sxy = 0;
+  let sxx = 0;
+  let syy = 0;
+  for (let i = 0; i < xs.length; i++) {
+    sxy += (xs[i] - mx) * (ys[i] - my);
+    sxx += (xs[i] - mx) ** 2;
+    syy += (ys[i] - my) ** 2;
+  }
+  return sxy / Math.sqrt(sxx * syy);
 }
 
 test('the page and the model load without console errors', async ({ page }) => {
@@ -121,9 +142,19 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
   expect(run.stats.dropped).toBe(0);
   expect(run.stats.meanMs).toBeLessThan(40);
-  // The mouth moved while speaking.
-  expect(Math.max(...signatures)).toBeGreaterThan(0.005);
-  expect(Math.min(...signatures)).toBeLessThan(Math.max(...signatures) * 0.2);
+  // The mouth on the canvas moved while speaking, and its opening follows the lip height
+  // of the live face drawn (the samples land wherever the load lets them, so the test asks
+  // for agreement with the drawn face, not for a fixed fraction of the widest opening seen).
+  const interiors = signatures.map((s) => s.opening);
+  const heights = signatures.map((s) => s.lipHeight);
+  const agreement = pearson(interiors, heights);
+  console.log(
+    `mic canvas: opening ${Math.min(...interiors).toFixed(4)}..${Math.max(...interiors).toFixed(4)}, ` +
+      `lip height ${Math.min(...heights).toFixed(3)}..${Math.max(...heights).toFixed(3)}, r = ${agreement.toFixed(3)}`,
+  );
+  expect(Math.max(...interiors)).toBeGreaterThan(0.005);
+  expect(Math.max(...heights)).toBeGreaterThan(3 * Math.max(0.005, Math.min(...heights)));
+  expect(agreement).toBeGreaterThan(0.8);
 });
 
 test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
@@ -244,10 +275,10 @@ test('playback: pause, seek and the face follows the track at the audio clock', 
   const seconds = target.i * 0.04 + 0.02;
   await page.locator('#seek').fill(String(seconds));
   await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
-  const open = await mouthSignature(page);
+  const open = (await mouthSignature(page)).interior;
   await page.locator('#seek').fill('0.3');
   await expect(page.locator('#position')).toHaveText('0.30 s');
-  const closed = await mouthSignature(page);
+  const closed = (await mouthSignature(page)).interior;
   console.log(`mouth interior: open frame ${open.toFixed(4)}, at 0.3 s ${closed.toFixed(4)}`);
   expect(open).toBeGreaterThan(0.01);
   expect(closed).toBeLessThan(open * 0.2);
