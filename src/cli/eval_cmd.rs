@@ -34,6 +34,15 @@ pub struct EvalArgs {
     /// Offline smoothing weights as `silence_voice,state_state,state_sequence,different_sequences`.
     #[arg(long)]
     smoothing: Option<String>,
+    /// A face frame is voiced when at least this many of its 4 acoustic frames are.
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN)]
+    voiced_min: usize,
+    /// Offline: silent gaps of at most this many faces inside speech decode as voice (0 = paper).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
+    bridge: usize,
+    /// Offline: move the voicing threshold by this many dB (negative = more voice).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    threshold_offset: f32,
     /// Print every clip's scores.
     #[arg(long)]
     per_clip: bool,
@@ -73,6 +82,9 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
         skip_baselines: args.no_baselines,
         soft_temperature: super::synth_cmd::soft(args.soft),
+        voiced_min: args.voiced_min,
+        bridge_faces: args.bridge,
+        threshold_offset_db: args.threshold_offset,
         ..EvalSettings::default()
     };
     let mut settings = settings;

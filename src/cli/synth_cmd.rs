@@ -48,6 +48,14 @@ pub struct SynthArgs {
     /// acoustic frame) instead of the winner's shape; 0 gives the paper's hard decision.
     #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
     soft: f32,
+    /// A face frame is voiced when at least this many of its 4 acoustic frames are above the
+    /// silence threshold (the paper: 2).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN)]
+    voiced_min: usize,
+    /// Offline: silent gaps inside speech of at most this many 40 ms faces are decoded as
+    /// voice (the paper: 0).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
+    bridge: usize,
     /// Turn smoothing off.
     #[arg(long)]
     no_smooth: bool,
@@ -85,7 +93,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             norm,
             RealtimeOptions {
                 smoothing,
-                voiced_min: 2,
+                voiced_min: args.voiced_min,
                 soft_temperature: soft(args.soft),
             },
         )
@@ -97,6 +105,8 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             } else {
                 SearchKind::Exact
             },
+            voiced_min: args.voiced_min,
+            bridge_faces: args.bridge,
             soft_temperature: soft(args.soft),
             ..DecodeSettings::default()
         };

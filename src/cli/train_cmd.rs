@@ -47,6 +47,10 @@ pub struct TrainArgs {
     /// Seed of all random choices.
     #[arg(long)]
     seed: Option<u64>,
+    /// A face frame is voiced (and trains) when at least this many of its 4 acoustic frames are
+    /// above the silence threshold (default 2).
+    #[arg(long)]
+    voiced_min: Option<usize>,
     /// Store exact f32 emission tables instead of 8-bit levels.
     #[arg(long)]
     exact_tables: bool,
@@ -101,6 +105,7 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
     set!(similarity_threshold, similarity);
     set!(max_windows, max_windows);
     set!(seed, seed);
+    set!(voiced_min, voiced_min);
     Ok(s)
 }
 

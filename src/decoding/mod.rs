@@ -95,6 +95,12 @@ pub struct DecodeSettings {
     pub state_lines: StateLines,
     /// A face frame is voiced when at least this many of its 4 acoustic frames are.
     pub voiced_min: usize,
+    /// Beyond the paper: silent runs of at most this many face frames with voice on both sides
+    /// are decoded as voice (stop closures and weak consonants inside words); 0 = the paper.
+    pub bridge_faces: usize,
+    /// Beyond the paper: the voicing decision uses the silence threshold moved by this many dB
+    /// (negative = quieter frames count as voice); 0 = the paper.
+    pub threshold_offset_db: f32,
     /// Beyond the paper: output the posterior-weighted mean shape of a line's candidates with
     /// this temperature (nats per acoustic frame) instead of the winner's shape. `None` = paper.
     pub soft_temperature: Option<f32>,
@@ -109,12 +115,34 @@ impl Default for DecodeSettings {
             search: SearchKind::Exact,
             state_lines: StateLines::Held,
             voiced_min: 2,
+            bridge_faces: 0,
+            threshold_offset_db: 0.0,
             soft_temperature: None,
         }
     }
 }
 
+/// Beyond the paper: acoustic frames per face frame that make it voiced in the product's
+/// default voicing (the paper: 2 of 4, [`DecodeSettings::default`]).
+pub const DEFAULT_VOICED_MIN: usize = 1;
+
+/// Beyond the paper: longest silent gap inside speech, in face frames, that the product's offline
+/// default decodes as voice (320 ms; the paper: none).
+pub const DEFAULT_BRIDGE_FACES: usize = 8;
+
 impl DecodeSettings {
+    /// What the command line, `lipsync eval` and the web app use unless told otherwise: the
+    /// exact search with soft output and the voicing that measured best (`docs/training.md`).
+    /// `DecodeSettings::paper()` and [`DecodeSettings::default`] keep the paper's values.
+    pub fn recommended() -> Self {
+        Self {
+            voiced_min: DEFAULT_VOICED_MIN,
+            bridge_faces: DEFAULT_BRIDGE_FACES,
+            soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
+            ..Self::default()
+        }
+    }
+
     /// The paper's settings with its bounded search.
     pub fn paper() -> Self {
         Self {

@@ -58,6 +58,28 @@ pub fn face_voicing(voiced: &[bool], faces: usize, voiced_min: usize) -> Vec<boo
         .collect()
 }
 
+/// Marks as voiced every silent run of at most `max_gap` face frames that has voiced frames on
+/// both sides.
+pub fn bridge_silent_gaps(voiced: &mut [bool], max_gap: usize) {
+    if max_gap == 0 {
+        return;
+    }
+    let mut j = 0;
+    while j < voiced.len() {
+        if voiced[j] {
+            j += 1;
+            continue;
+        }
+        let start = j;
+        while j < voiced.len() && !voiced[j] {
+            j += 1;
+        }
+        if start > 0 && j < voiced.len() && j - start <= max_gap {
+            voiced[start..j].iter_mut().for_each(|v| *v = true);
+        }
+    }
+}
+
 /// Decodes quantised symbols (4 per face frame) into unsmoothed frames, segment by segment.
 pub fn decode_symbols(
     model: &Model,
@@ -157,7 +179,20 @@ pub fn synthesize_with_progress(
     let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
     let last = symbols[symbols.len() - 1];
     symbols.resize(faces * FRAMES_PER_FACE, last);
-    let voiced_faces = face_voicing(&analysis.voiced, faces, decode.voiced_min);
+    let shifted;
+    let voiced = if decode.threshold_offset_db == 0.0 {
+        &analysis.voiced
+    } else {
+        let threshold = analysis.threshold + features::db_to_log_energy(decode.threshold_offset_db);
+        shifted = analysis
+            .raw
+            .iter()
+            .map(|f| f[0] >= threshold)
+            .collect::<Vec<bool>>();
+        &shifted
+    };
+    let mut voiced_faces = face_voicing(voiced, faces, decode.voiced_min);
+    bridge_silent_gaps(&mut voiced_faces, decode.bridge_faces);
     let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces, progress);
     let unsmoothed: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
     let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
@@ -175,4 +210,29 @@ pub fn synthesize_with_progress(
         unsmoothed,
         threshold: analysis.threshold,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bridge_silent_gaps;
+
+    fn bridged(pattern: &str, max_gap: usize) -> String {
+        let mut v: Vec<bool> = pattern.chars().map(|c| c == 'v').collect();
+        bridge_silent_gaps(&mut v, max_gap);
+        v.iter().map(|&b| if b { 'v' } else { '.' }).collect()
+    }
+
+    #[test]
+    fn short_gaps_inside_speech_become_voice() {
+        assert_eq!(bridged("vv..vv...v", 2), "vvvvvv...v");
+        assert_eq!(bridged("vv..vv...v", 3), "vvvvvvvvvv");
+    }
+
+    #[test]
+    fn leading_and_trailing_silence_and_long_pauses_stay_silent() {
+        assert_eq!(bridged("..vv..", 8), "..vv..");
+        assert_eq!(bridged("v.........v", 8), "v.........v");
+        assert_eq!(bridged("v.v", 0), "v.v");
+        assert_eq!(bridged("", 8), "");
+    }
 }

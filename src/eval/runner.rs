@@ -72,6 +72,10 @@ pub struct EvalSettings {
     pub realtime_normalisation: Option<Normalisation>,
     /// Voiced frames needed per face frame.
     pub voiced_min: usize,
+    /// Offline modes: silent gaps of at most this many faces inside speech decode as voice.
+    pub bridge_faces: usize,
+    /// Offline modes: the voicing threshold moved by this many dB.
+    pub threshold_offset_db: f32,
     /// Ridge penalty.
     pub ridge_lambda: f64,
     /// Training frames indexed by the nearest-neighbour baseline.
@@ -89,6 +93,8 @@ impl Default for EvalSettings {
             realtime_smoothing: SmoothingSettings::default(),
             realtime_normalisation: None,
             voiced_min: 2,
+            bridge_faces: 0,
+            threshold_offset_db: 0.0,
             ridge_lambda: 100.0,
             nearest_frames: 30_000,
             skip_baselines: false,
@@ -170,6 +176,8 @@ pub fn evaluate(
                 SearchKind::Exact
             },
             voiced_min: settings.voiced_min,
+            bridge_faces: settings.bridge_faces,
+            threshold_offset_db: settings.threshold_offset_db,
             soft_temperature: settings.soft_temperature,
             ..DecodeSettings::default()
         };

@@ -132,7 +132,7 @@ impl LiveSynth {
         };
         let options = RealtimeOptions {
             smoothing,
-            voiced_min: 2,
+            voiced_min: crate::decoding::DEFAULT_VOICED_MIN,
             soft_temperature: soft(DEFAULT_SOFT_TEMPERATURE),
         };
         let synth = RealtimeSynth::new(model, sample_rate, norm, options).map_err(js_err)?;
@@ -218,7 +218,7 @@ fn soft(t: f32) -> Option<f32> {
 fn decode_settings(search: &str, soft_temperature: f32) -> Result<DecodeSettings, JsError> {
     let base = DecodeSettings {
         soft_temperature: soft(soft_temperature),
-        ..DecodeSettings::default()
+        ..DecodeSettings::recommended()
     };
     match search {
         "exact" => Ok(base),
@@ -273,7 +273,7 @@ impl Synthesizer {
                 realtime::adaptive(),
                 RealtimeOptions {
                     smoothing,
-                    voiced_min: 2,
+                    voiced_min: crate::decoding::DEFAULT_VOICED_MIN,
                     soft_temperature: soft(soft_temperature),
                 },
             )
