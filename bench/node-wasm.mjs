@@ -4,7 +4,8 @@
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { OurEngine, HeadEngine, WlipEngine, QUANTUM } from './web/engines.js';
-import { initSync, Synthesizer } from './.work/pkg/lipsync_hmm.js';
+import { measureFrontEnd } from './web/frontend.js';
+import { initSync, Synthesizer, FeatureExtractor } from './.work/pkg/lipsync_hmm.js';
 import { Training } from '../node_modules/@met4citizen/headaudio/modules/training.mjs';
 import * as HEAD from '../node_modules/@met4citizen/headaudio/modules/parameters.mjs';
 
@@ -31,7 +32,13 @@ function headModel(path) {
   return model;
 }
 
-export function nodeWasmBench({ repo, work, samples, rate, runs = 5 }) {
+/** Feature extraction (batch, streaming) in wasm on this V8; `modelBytes` may be null. */
+export function nodeFrontEndBench({ work, samples, rate, modelBytes, runs = 5 }) {
+  initSync({ module: new WebAssembly.Module(readFileSync(join(work, 'pkg/lipsync_hmm_bg.wasm'))) });
+  return { node: process.version, clock: 'process CPU time', ...measureFrontEnd(FeatureExtractor, { samples, rate, modelBytes, runs, clockMs: cpuMs }) };
+}
+
+export function nodeWasmBench({ repo, work, samples, rate, runs = 5, frontEndRuns = 10 }) {
   const ourModule = new WebAssembly.Module(readFileSync(join(work, 'pkg/lipsync_hmm_bg.wasm')));
   initSync({ module: ourModule });
   const modelBytes = readFileSync(join(work, 'model.lsm'));
@@ -80,5 +87,6 @@ export function nodeWasmBench({ repo, work, samples, rate, runs = 5 }) {
     file[mode] = { bestMs: best, timesRealTime: (seconds * 1000) / best };
   }
   synth.free();
-  return { node: process.version, clock: 'process CPU time', live, file, parse: stats(parseMs), audioSeconds: seconds };
+  const frontEnd = measureFrontEnd(FeatureExtractor, { samples, rate, modelBytes, runs: frontEndRuns, clockMs: cpuMs });
+  return { node: process.version, clock: 'process CPU time', live, file, parse: stats(parseMs), frontEnd, audioSeconds: seconds };
 }

@@ -73,6 +73,40 @@ export function targetsOf(results) {
   return t;
 }
 
+/** Feature extraction speed from one run: native (benches/pipeline.rs), the wasm export in Node
+ * and in a Chromium Worker (bench/web/frontend.js), in seconds of audio per second. */
+export function frontEndSection({ native, node, chromium, simd, loadAverage }) {
+  const stage = (key) => native?.stages?.[key]?.audio_seconds_per_second ?? null;
+  const wasm = (m, extra) => (m ? { ...extra, batch: m.batch.audioSecondsPerSecond, streaming: m.streaming.audioSecondsPerSecond, frames: { batch: m.batch.frames, streaming: m.streaming.frames }, bestMs: { batch: m.batch.bestMs, streaming: m.streaming.bestMs }, runs: m.batch.ms.length, modelConfig: m.modelConfig } : null);
+  const cm = chromium?.frontEnd;
+  return {
+    generatedAt: new Date().toISOString(),
+    unit: 'seconds of audio per second (best run)',
+    audioSeconds: native?.audio_seconds ?? node?.audioSeconds ?? cm?.audioSeconds ?? null,
+    sampleRate: native?.sample_rate ?? node?.sampleRate ?? cm?.sampleRate ?? null,
+    block: node?.block ?? cm?.block ?? 128,
+    simd128: Boolean(simd),
+    native: native ? { clock: native.clock, model: native.model, batch: stage('frontend_batch'), streaming: stage('frontend_streaming'), runs: native.runs } : null,
+    wasmNode: wasm(node, { clock: 'process CPU time', node: node?.node }),
+    wasmChromium: wasm(cm, { clock: 'performance.now() in a Worker', browser: chromium?.userAgent?.match(/Chrom\w*\/[\d.]+/)?.[0] ?? null, crossOriginIsolated: cm?.crossOriginIsolated ?? null }),
+    loadAverage,
+  };
+}
+
+/** The front-end table: one row per mode, native and wasm side by side. */
+export function frontEndLines(fe) {
+  const cell = (m, key) => (m ? f(m[key], 0) : 'n/a');
+  const ratio = (m, key) => (m && fe.native?.[key] ? ` (${f(m[key] / fe.native[key], 2)} of native)` : '');
+  return [
+    '',
+    `front end, seconds of audio per second (best run; ${f(fe.audioSeconds, 1)} s of espeak-ng speech at ${fe.sampleRate} Hz${fe.simd128 ? ', wasm +simd128' : ''})`,
+    `| front end | native (${fe.native?.clock ?? 'n/a'}) | wasm in Node ${fe.wasmNode?.node ?? ''} (process CPU time) | wasm in ${fe.wasmChromium?.browser ?? 'Chromium'} Worker (performance.now()) |`,
+    '|---|---:|---:|---:|',
+    `| batch | ${cell(fe.native, 'batch')} | ${cell(fe.wasmNode, 'batch')}${ratio(fe.wasmNode, 'batch')} | ${cell(fe.wasmChromium, 'batch')}${ratio(fe.wasmChromium, 'batch')} |`,
+    `| streaming, ${fe.block}-sample blocks | ${cell(fe.native, 'streaming')} | ${cell(fe.wasmNode, 'streaming')}${ratio(fe.wasmNode, 'streaming')} | ${cell(fe.wasmChromium, 'streaming')}${ratio(fe.wasmChromium, 'streaming')} |`,
+  ];
+}
+
 const f = (x, d = 2) => (x === null || x === undefined || Number.isNaN(x) ? 'n/a' : Number(x).toFixed(d));
 
 export function printTable(r) {
@@ -116,6 +150,7 @@ export function printTable(r) {
       lines.push(`worklet soak: ${f(sk.seconds, 0)} s of real time, ${sk.faces} faces (${f(sk.facesPerSecond, 4)} per s); faces behind the audio clock ${sk.lagMin}..${sk.lagMax} over ${sk.reports} reports; wasm memory ${sk.memoryFirst} -> ${sk.memoryLast} bytes; ${sk.dropped} dropped; ${f(sk.cpuPer40, 3)} ms CPU per 40 ms (summed Date.now() deltas)`);
     }
   }
+  if (r.frontEnd) lines.push(...frontEndLines(r.frontEnd));
   lines.push('', '| target | wanted | measured | met |', '|---|---|---:|---|');
   for (const t of r.targets) lines.push(`| ${t.name} | ${t.target} | ${f(t.measured, 3)} ${t.unit} | ${t.pass === null ? 'not measured' : t.pass ? 'yes' : 'NO'} |`);
   console.log(lines.join('\n'));

@@ -3,7 +3,7 @@
 // bench/results.json and printed as a table.
 //
 //   npm run bench -- [--model PATH] [--corpus DIR] [--long] [--quick]
-//                    [--skip-native] [--skip-training] [--skip-browser]
+//                    [--skip-native] [--skip-training] [--skip-browser] [--only frontend]
 //
 // --model   model file (default $LIPSYNC_MODEL, else models/default.lsm)
 // --corpus  training corpus for the training-time bench (default corpora/grid_s1)
@@ -12,6 +12,9 @@
 // --quick   fewer repetitions (a smoke run)
 // --out     where to write the results (default bench/results.json)
 // --simd    build the wasm with +simd128 (separate target dir and bench/.work/pkg-simd)
+// --only frontend
+//           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
+//           just the `frontEnd` section of the --out file and prints that table (a few minutes)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
 // (git-ignored); the wlipsync profile is copied there from ../shared/peers.
 import { spawnSync } from 'node:child_process';
@@ -22,8 +25,7 @@ import { fileURLToPath } from 'node:url';
 import { gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
-import { printTable, targetsOf } from './report.mjs';
-import { nodeWasmBench } from './node-wasm.mjs';
+import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const work = join(repo, 'bench/.work');
@@ -39,6 +41,10 @@ function parseArgs(argv) {
     else if (a === '--quick') o.quick = true;
     else if (a === '--simd') o.simd = true;
     else if (a === '--out') o.out = resolve(argv[++i]);
+    else if (a === '--only') {
+      o.only = argv[++i];
+      if (o.only !== 'frontend') throw new Error(`--only ${o.only}: only 'frontend' is supported`);
+    }
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
   }
@@ -151,11 +157,15 @@ function prepareInputs() {
 
 // ---- native -------------------------------------------------------------------------------
 
+function nativePipeline(opts, haveModel, stagesEnv = {}) {
+  const json = join(work, 'native.json');
+  run('cargo', ['bench', '--bench', 'pipeline'], { env: { BENCH_JSON: json, BENCH_AUDIO: join(work, 'speech48.wav'), ...(haveModel ? { LIPSYNC_MODEL: opts.model } : { LIPSYNC_MODEL: join(work, 'no-model.lsm') }), ...stagesEnv } });
+  return JSON.parse(readFileSync(json, 'utf8'));
+}
+
 function native(opts, haveModel) {
   step('native pipeline (cargo bench --bench pipeline)');
-  const json = join(work, 'native.json');
-  run('cargo', ['bench', '--bench', 'pipeline'], { env: { BENCH_JSON: json, BENCH_AUDIO: join(work, 'speech48.wav'), ...(haveModel ? { LIPSYNC_MODEL: opts.model } : { LIPSYNC_MODEL: join(work, 'no-model.lsm') }) } });
-  const out = JSON.parse(readFileSync(json, 'utf8'));
+  const out = nativePipeline(opts, haveModel);
   if (haveModel) {
     const seconds = opts.long ? 3600 : opts.quick ? 60 : 600;
     step(`native soak: ${seconds} s of audio through the streaming decoder`);
@@ -196,21 +206,14 @@ function sizes(opts) {
   return out;
 }
 
-async function browser(opts, inputs) {
+function buildWasm(opts) {
   step(`wasm build (wasm-pack${opts.simd ? ', +simd128' : ''}, into ${pkgDir(opts)})`);
   const simdEnv = opts.simd ? { RUSTFLAGS: '-C target-feature=+simd128', CARGO_TARGET_DIR: join(repo, 'target/simd') } : {};
   run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', pkgDir(opts), '--no-typescript', '--release'], { env: simdEnv });
-  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
-  const profile = join(peers, 'wlipsync-example-profile.json');
-  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
-  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
-  copyFileSync(opts.model, join(work, 'model.lsm'));
+}
 
-  step('wasm in Node (same V8, process CPU time)');
-  const speech = readWav16(join(work, 'speech48.wav'));
-  const nodeWasm = opts.simd ? null : nodeWasmBench({ repo, work, samples: speech.samples, rate: speech.rate, runs: opts.quick ? 2 : 5 });
-
-  step('browser: headless Chromium');
+/** Headless Chromium on the bench page; `body(page)` runs the measurements. */
+async function withBenchPage(opts, body) {
   const { chromium } = await import('@playwright/test');
   const server = await startServer(repo, pkgDir(opts));
   const browserApp = await chromium.launch({
@@ -223,8 +226,31 @@ async function browser(opts, inputs) {
     page.on('pageerror', (e) => console.log(`  [page error] ${e.message}`));
     await page.goto(`${server.url}/index.html`);
     await page.waitForFunction(() => window.benchReady === true);
+    return await body(page);
+  } finally {
+    await browserApp.close();
+    server.close();
+  }
+}
+
+async function browser(opts, inputs) {
+  buildWasm(opts);
+  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
+  const profile = join(peers, 'wlipsync-example-profile.json');
+  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
+  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
+  copyFileSync(opts.model, join(work, 'model.lsm'));
+
+  step('wasm in Node (same V8, process CPU time)');
+  const speech = readWav16(join(work, 'speech48.wav'));
+  // Imported only now: it loads the wasm glue that the build above has just written.
+  const { nodeWasmBench } = await import('./node-wasm.mjs');
+  const nodeWasm = opts.simd ? null : nodeWasmBench({ repo, work, samples: speech.samples, rate: speech.rate, runs: opts.quick ? 2 : 5, frontEndRuns: frontEndRuns(opts) });
+
+  step('browser: headless Chromium');
+  return withBenchPage(opts, async (page) => {
     const soakSeconds = opts.long ? 600 : opts.quick ? 10 : 60;
-    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, soakSeconds };
+    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, frontEndRuns: frontEndRuns(opts), soakSeconds };
     const result = await page.evaluate((c) => window.runBench(c), cfg);
     result.latency = {};
     for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
@@ -232,10 +258,36 @@ async function browser(opts, inputs) {
     result.nodeWasm = nodeWasm;
     delete result.traces;
     return result;
-  } finally {
-    await browserApp.close();
-    server.close();
-  }
+  });
+}
+
+/** Timed runs of each front-end mode in wasm (about 40 ms each on 19 s of audio). */
+const frontEndRuns = (opts) => (opts.quick ? 3 : 10);
+
+/** `--only frontend`: feature extraction natively, in Node and in Chromium, from one run. */
+async function frontEndOnly(opts, haveModel) {
+  const load = { before: loadavg() };
+  step('inputs (espeak-ng, sox)');
+  prepareInputs();
+  step('native front end (cargo bench --bench pipeline, BENCH_STAGES=frontend)');
+  const nativeOut = nativePipeline(opts, haveModel, { BENCH_STAGES: 'frontend' });
+  buildWasm(opts);
+  if (haveModel) copyFileSync(opts.model, join(work, 'model.lsm'));
+  const modelBytes = haveModel ? readFileSync(opts.model) : null;
+  const runs = frontEndRuns(opts);
+  step('front end in wasm, Node (same V8, process CPU time)');
+  const speech = readWav16(join(work, 'speech48.wav'));
+  const { nodeFrontEndBench } = await import('./node-wasm.mjs');
+  const node = opts.simd ? null : nodeFrontEndBench({ work, samples: speech.samples, rate: speech.rate, modelBytes, runs });
+  step('front end in wasm, headless Chromium Worker');
+  const chromium = await withBenchPage(opts, (page) => page.evaluate((c) => window.runFrontEndBench(c), { runs, withModel: haveModel }));
+  load.after = loadavg();
+  const section = frontEndSection({ native: nativeOut, node, chromium, simd: Boolean(opts.simd), loadAverage: load });
+  const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
+  results.frontEnd = section;
+  writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
+  console.log(frontEndLines(section).join('\n'));
+  console.log(`\nupdated the frontEnd section of ${opts.out} (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
 }
 
 // ---- main ---------------------------------------------------------------------------------
@@ -243,6 +295,10 @@ async function browser(opts, inputs) {
 async function main() {
   const opts = parseArgs(process.argv.slice(2));
   const haveModel = existsSync(opts.model);
+  if (opts.only === 'frontend') {
+    if (!haveModel) console.log(`no model at ${opts.model}: the front end runs with its default configuration`);
+    return frontEndOnly(opts, haveModel);
+  }
   if (!haveModel) {
     console.log(`no model at ${opts.model}: pass --model PATH or set LIPSYNC_MODEL (a GRID-trained model is made by 'lipsync train'); only the front end and the sizes are measured`);
   }
@@ -260,6 +316,9 @@ async function main() {
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
+  if (results.native || results.browser) {
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd, chromium: results.browser, simd: Boolean(opts.simd), loadAverage: load });
+  }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
   printTable(results);

@@ -9,6 +9,8 @@
 //!   end is measured, and the table says why.
 //! - `BENCH_AUDIO`: a speech recording (WAV); default 20 s of the synthetic speech-like signal at
 //!   48 kHz.
+//! - `BENCH_STAGES=frontend`: measure the front end only (with the model's front-end
+//!   configuration when there is a model); `npm run bench -- --only frontend` uses this.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -221,6 +223,11 @@ fn offline_breakdown(
     ]
 }
 
+/// `BENCH_STAGES=frontend`: only the front-end rows.
+fn frontend_only() -> bool {
+    std::env::var("BENCH_STAGES").is_ok_and(|s| s == "frontend")
+}
+
 fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
     let Audio {
         samples,
@@ -253,6 +260,9 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
     let Some(model) = model else {
         return rows;
     };
+    if frontend_only() {
+        return rows;
+    }
     let smoothing = SmoothingSettings::default();
     match RealtimeSynth::new(
         model.clone(),

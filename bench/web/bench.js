@@ -94,7 +94,22 @@ async function soak(ctx, engines, audio, seconds) {
   return { reports, mainHeapBytes: heap };
 }
 
-window.runBench = async function runBench({ cpuRuns = 10, perFrameRuns = 3, fileReps = 3, soakSeconds = 60 }) {
+/** Feature extraction only (`npm run bench -- --only frontend`): no peers, model optional. */
+window.runFrontEndBench = async function runFrontEndBench({ runs = 5, withModel = true }) {
+  const ourModule = await WebAssembly.compileStreaming(fetch('/.work/pkg/lipsync_hmm_bg.wasm'));
+  const modelBytes = withModel ? await fetch('/work/model.lsm').then((r) => r.arrayBuffer()) : null;
+  const speech = await loadWav('/work/speech48.wav');
+  const worker = new Worker('/worker.js', { type: 'module' });
+  try {
+    log('worker: front end');
+    const frontEnd = await ask(worker, { cmd: 'frontend', ourModule, modelBytes, samples: speech.samples, rate: speech.rate, runs });
+    return { userAgent: navigator.userAgent, crossOriginIsolated: self.crossOriginIsolated, frontEnd };
+  } finally {
+    worker.terminate();
+  }
+};
+
+window.runBench = async function runBench({ cpuRuns = 10, perFrameRuns = 3, fileReps = 3, frontEndRuns = 10, soakSeconds = 60 }) {
   const engines = await loadEngines();
   const speech = await loadWav('/work/speech48.wav');
   const bursts = await loadWav('/work/aah_bursts48.wav');
@@ -120,6 +135,8 @@ window.runBench = async function runBench({ cpuRuns = 10, perFrameRuns = 3, file
   out.fileMode.audioSeconds = speech.samples.length / speech.rate;
   log('worker: fetch + parse');
   out.fetchParse = await ask(worker, { cmd: 'fetchparse', ourModule: engines.ourModule, url: '/work/model.lsm', reps: 10 });
+  log('worker: front end');
+  out.frontEnd = await ask(worker, { cmd: 'frontend', ourModule: engines.ourModule, modelBytes: engines.modelBytes, samples: speech.samples, rate: speech.rate, runs: frontEndRuns });
   log('worker: per-frame costs');
   out.perFrame = await ask(worker, { cmd: 'perframe', ...engines, samples: speech.samples, rate: speech.rate, runs: perFrameRuns });
   worker.terminate();

@@ -1,9 +1,10 @@
-// Bench worker: file mode (offline synthesis), model fetch + parse, and the per-40 ms cost
-// distribution of the three live engines. A Worker has performance.now() (5 us steps when the
+// Bench worker: file mode (offline synthesis), model fetch + parse, feature extraction (batch
+// and streaming front end), and the per-40 ms cost distribution of the three live engines. A Worker has performance.now() (5 us steps when the
 // page is cross-origin isolated), which the AudioWorklet lacks, so percentiles are taken here
 // with the same wasm and the same calls as in the worklet.
-import { initSync, Synthesizer } from '../.work/pkg/lipsync_hmm.js';
+import { initSync, Synthesizer, FeatureExtractor } from '../.work/pkg/lipsync_hmm.js';
 import { OurEngine, HeadEngine, WlipEngine, QUANTUM } from './engines.js';
+import { measureFrontEnd } from './frontend.js';
 
 function stats(values) {
   const v = Float64Array.from(values).sort();
@@ -50,6 +51,12 @@ async function fetchParse({ ourModule, url, reps }) {
   return { fetch: stats(fetchMs), parse: stats(parseMs), crossOriginIsolated: self.crossOriginIsolated };
 }
 
+function frontEnd({ ourModule, modelBytes, samples, rate, runs }) {
+  initSync({ module: ourModule });
+  const clockMs = () => performance.now();
+  return { clock: 'performance.now()', crossOriginIsolated: self.crossOriginIsolated, ...measureFrontEnd(FeatureExtractor, { samples, rate, modelBytes, runs, clockMs }) };
+}
+
 /** Cost of each 40 ms of audio (the quanta that make it up, timed together). */
 function perFrame({ ourModule, modelBytes, headModel, wlipModule, wlipProfile, samples, rate, runs }) {
   const perForty = Math.round((rate * 0.04) / QUANTUM);
@@ -85,6 +92,7 @@ self.onmessage = async (e) => {
     if (msg.cmd === 'file') result = fileMode(msg);
     else if (msg.cmd === 'fetchparse') result = await fetchParse(msg);
     else if (msg.cmd === 'perframe') result = perFrame(msg);
+    else if (msg.cmd === 'frontend') result = frontEnd(msg);
     self.postMessage({ cmd: msg.cmd, result });
   } catch (err) {
     self.postMessage({ cmd: msg.cmd, error: `${err?.message ?? err}\n${err?.stack ?? ''}` });

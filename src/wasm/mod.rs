@@ -10,6 +10,7 @@
 //! and tests cover it; only the JavaScript error values need a real wasm host.
 
 pub mod engine;
+pub mod features;
 
 use wasm_bindgen::prelude::*;
 
