@@ -8,10 +8,11 @@
 //! `SOAK_JSON` a file for the numbers (`npm run bench` uses these).
 #![cfg(not(target_arch = "wasm32"))]
 
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
+
 mod robustness_support;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::Instant;
 
 use lipsync_hmm::decoding::RealtimeOptions;
@@ -19,47 +20,6 @@ use lipsync_hmm::decoding::{realtime, FaceFrame, RealtimeSynth};
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::model::{from_bytes, Model};
 use robustness_support::tiny_model;
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-fn note_allocation() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 const RATE: u32 = 48_000;
 const QUANTUM: usize = 128;
@@ -119,7 +79,7 @@ fn soak(model: Model, seconds: u64, (stretches, stretch_seconds): (u64, f32)) ->
     rss.extend(rss_kib());
     let rss_every = 600 * u64::from(RATE);
     let started = Instant::now();
-    COUNTING.with(|c| c.set(true));
+    counting_alloc::set_counting(true);
     'outer: for stretch in audio.iter().cycle() {
         for block in stretch.chunks(QUANTUM) {
             if written >= total_samples {
@@ -136,20 +96,20 @@ fn soak(model: Model, seconds: u64, (stretches, stretch_seconds): (u64, f32)) ->
                 lag_max = lag_max.max(lag);
             });
             if written % rss_every < block.len() as u64 {
-                COUNTING.with(|c| c.set(false));
+                counting_alloc::set_counting(false);
                 rss.extend(rss_kib());
-                COUNTING.with(|c| c.set(true));
+                counting_alloc::set_counting(true);
             }
         }
     }
-    COUNTING.with(|c| c.set(false));
+    counting_alloc::set_counting(false);
     let cpu_seconds = started.elapsed().as_secs_f64();
     rss.extend(rss_kib());
     assert!(next_index_ok, "face indices skipped or repeated");
     SoakResult {
         faces,
         expected_faces: seconds * 25,
-        allocations: ALLOCATIONS.with(|n| n.get()),
+        allocations: counting_alloc::allocations(),
         lag_min_ms: lag_min * 1000.0,
         lag_max_ms: lag_max * 1000.0,
         rss_kib: rss,
