@@ -33,6 +33,27 @@ impl PreparedClip {
             .filter(|(_, &v)| v)
             .flat_map(|(j, _)| j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE)
     }
+
+    /// Face shapes of the voiced, tracked face frames, in order.
+    pub fn voiced_shapes(&self) -> impl Iterator<Item = &FaceShape> + '_ {
+        shapes_where(&self.faces, &self.voiced_faces)
+    }
+
+    /// Face shapes of the silent, tracked face frames, in order.
+    pub fn silent_shapes(&self) -> impl Iterator<Item = &FaceShape> + '_ {
+        shapes_where(&self.faces, &self.silent_faces)
+    }
+}
+
+fn shapes_where<'a>(
+    faces: &'a [FaceShape],
+    flags: &'a [bool],
+) -> impl Iterator<Item = &'a FaceShape> + 'a {
+    faces
+        .iter()
+        .zip(flags)
+        .filter(|(_, &on)| on)
+        .map(|(f, _)| f)
 }
 
 fn median(mut v: Vec<f32>) -> Option<f32> {
@@ -120,23 +141,12 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
 pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
     let mut silent: Vec<&FaceShape> = prepared
         .iter()
-        .flat_map(|p| {
-            p.faces
-                .iter()
-                .zip(&p.silent_faces)
-                .filter(|(_, &s)| s)
-                .map(|(f, _)| f)
-        })
+        .flat_map(PreparedClip::silent_shapes)
         .collect();
     let mut voiced_heights: Vec<f32> = prepared
         .iter()
-        .flat_map(|p| {
-            p.faces
-                .iter()
-                .zip(&p.voiced_faces)
-                .filter(|(_, &v)| v)
-                .map(|(f, _)| f.lip_height())
-        })
+        .flat_map(PreparedClip::voiced_shapes)
+        .map(FaceShape::lip_height)
         .collect();
     voiced_heights.sort_by(f32::total_cmp);
     let closed = voiced_heights
@@ -146,13 +156,7 @@ pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
     if silent.is_empty() {
         silent = prepared
             .iter()
-            .flat_map(|p| {
-                p.faces
-                    .iter()
-                    .zip(&p.voiced_faces)
-                    .filter(|(_, &v)| v)
-                    .map(|(f, _)| f)
-            })
+            .flat_map(PreparedClip::voiced_shapes)
             .collect();
     }
     silent.sort_by(|a, b| a.lip_height().total_cmp(&b.lip_height()));
