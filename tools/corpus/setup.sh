@@ -15,10 +15,7 @@ py="${PYTHON:-python3}"
 if ! "$py" -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)'; then
   echo "error: $py is not Python 3.11 (vocaltractlab-cython 0.0.17 ships a cp311 wheel); set PYTHON=" >&2; exit 1
 fi
-stamp="$venv/.requirements.sha256"
-want="$(sha256sum "$here/requirements.txt" | cut -d' ' -f1)"
-if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then exit 0; fi
-[ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
-"$venv/bin/pip" install -q --disable-pip-version-check -r "$here/requirements.txt"
-echo "$want" > "$stamp"
+. "$here/../lib/venv.sh"
+if venv_current "$venv" "$here/requirements.txt"; then exit 0; fi
+VENV_PYTHON="$py" venv_install "$venv" "$here/requirements.txt"
 echo "venv ready: $venv"

@@ -6,12 +6,8 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
 venv="$here/.venv"
-if [ ! -x "$venv/bin/python" ]; then
-    echo "creating venv in $venv"
-    python3 -m venv "$venv"
-    "$venv/bin/pip" install --quiet --upgrade pip
-    "$venv/bin/pip" install --quiet -r "$here/requirements.txt"
-fi
+. "$here/../lib/venv.sh"
+venv_sync "$venv" "$here/requirements.txt" "figure3: setting up $venv..." --upgrade-pip
 clip="${1:-s1_bbaf3s}"
 shift || true
 "$venv/bin/python" "$here/figure3.py" --repo "$repo" --clip "$clip" --out "$repo/docs/figure3.png" "$@"

@@ -5,9 +5,6 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 venv="$here/.venv"
-if [ ! -x "$venv/bin/python" ]; then
-  echo "creating $venv"
-  python3 -m venv "$venv"
-fi
-"$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt"
+. "$here/../lib/venv.sh"
+venv_sync "$venv" "$here/requirements.txt" "reference: setting up $venv..."
 "$venv/bin/python" "$here/make_frontend_reference.py"
