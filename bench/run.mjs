@@ -317,7 +317,7 @@ async function main() {
   load.after = loadavg();
   results.machine.loadAverage = load;
   if (results.native || results.browser) {
-    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd, chromium: results.browser, simd: Boolean(opts.simd), loadAverage: load });
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, simd: Boolean(opts.simd), loadAverage: load });
   }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
