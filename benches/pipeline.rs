@@ -19,7 +19,8 @@ use lipsync_hmm::audio::{decode_file, Audio};
 use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_voicing};
 use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{
-    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, FRAMES_PER_FACE,
+    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, DEFAULT_SOFT_TEMPERATURE,
+    FRAMES_PER_FACE,
 };
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::{analyse, StreamFrame, StreamingFrontEnd};
@@ -254,37 +255,53 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
         return rows;
     };
     let smoothing = SmoothingSettings::default();
-    match RealtimeSynth::new(
-        model.clone(),
-        rate,
-        realtime::adaptive(),
-        RealtimeOptions {
-            smoothing: smoothing.clone(),
-            ..RealtimeOptions::default()
-        },
-    ) {
-        Ok(mut synth) => {
-            let mut best = (f64::MAX, 0.0, 0.0, 0);
-            for _ in 0..RUNS {
-                let run = realtime_face_costs(clock, &mut synth, samples);
-                if run.0 < best.0 {
-                    best = run;
+    // The paper's hard output (the CLI's default), and the worklet's configuration: soft output
+    // at the default temperature (`wasm::engine::LiveSynth`).
+    for (key, label, soft_temperature) in [
+        (
+            "realtime_step",
+            "real-time step (front end + decoder + smoothing)",
+            None,
+        ),
+        (
+            "realtime_step_live",
+            "real-time step as in the worklet (soft output)",
+            Some(DEFAULT_SOFT_TEMPERATURE),
+        ),
+    ] {
+        match RealtimeSynth::new(
+            model.clone(),
+            rate,
+            realtime::adaptive(),
+            RealtimeOptions {
+                smoothing: smoothing.clone(),
+                soft_temperature,
+                ..RealtimeOptions::default()
+            },
+        ) {
+            Ok(mut synth) => {
+                let mut best = (f64::MAX, 0.0, 0.0, 0);
+                for _ in 0..RUNS {
+                    let run = realtime_face_costs(clock, &mut synth, samples);
+                    if run.0 < best.0 {
+                        best = run;
+                    }
                 }
+                let (mean, p99, max, faces) = best;
+                rows.push(Row {
+                    key,
+                    label,
+                    seconds_per_second: 40_000.0 / mean.max(1e-9),
+                    extra: vec![
+                        ("mean_us_per_face", mean),
+                        ("p99_us_per_face", p99),
+                        ("max_us_per_face", max),
+                        ("faces", faces as f64),
+                    ],
+                });
             }
-            let (mean, p99, max, faces) = best;
-            rows.push(Row {
-                key: "realtime_step",
-                label: "real-time step (front end + decoder + smoothing)",
-                seconds_per_second: 40_000.0 / mean.max(1e-9),
-                extra: vec![
-                    ("mean_us_per_face", mean),
-                    ("p99_us_per_face", p99),
-                    ("max_us_per_face", max),
-                    ("faces", faces as f64),
-                ],
-            });
+            Err(e) => eprintln!("real-time synthesiser: {e}"),
         }
-        Err(e) => eprintln!("real-time synthesiser: {e}"),
     }
     for (key, label, decode) in [
         (

@@ -28,7 +28,9 @@ pub use deltas::{expand, DeltaKernel};
 pub use error::{FeatureError, MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
 pub use filterbank::{hz_to_mel, mel_to_hz};
 pub use normalise::{compute_means, subtract, Normalisation};
-pub use silence::{db_to_log_energy, log_energy_to_db, silence_threshold, EnergyHistogram};
+pub use silence::{
+    db_to_log_energy, log_energy_to_db, silence_threshold, EnergyHistogram, FadingHistogram,
+};
 pub use streaming::{StreamFrame, StreamingFrontEnd};
 pub use timing::{frame_count, FrameTiming};
 

@@ -110,65 +110,12 @@ impl EnergyHistogram {
 
     fn threshold_db(&mut self) -> f32 {
         self.smooth();
-        let s = &self.settings;
-        let h = &self.smoothed;
-        let Some((primary, primary_height)) = h.iter().copied().enumerate().fold(
-            None,
-            |best: Option<(usize, f32)>, (i, v)| match best {
-                Some((_, b)) if b >= v => best,
-                _ if v > 0.0 => Some((i, v)),
-                _ => best,
-            },
-        ) else {
-            return s.lone_mode_speech_db;
-        };
-
-        let min_gap_bins = s.min_peak_gap_db / s.bin_db;
-        let mut secondary: Option<(usize, f32)> = None;
-        for i in 0..h.len() {
-            let v = h[i];
-            let is_peak = (i == 0 || v > h[i - 1]) && (i + 1 == h.len() || v >= h[i + 1]);
-            if !is_peak || v < s.min_peak_fraction * primary_height {
-                continue;
-            }
-            if i == primary || ((i as f32) - (primary as f32)).abs() < min_gap_bins {
-                continue;
-            }
-            let (lo, hi) = if i < primary {
-                (i, primary)
-            } else {
-                (primary, i)
-            };
-            let valley = h[lo..=hi].iter().copied().fold(f32::INFINITY, f32::min);
-            if valley > s.max_valley_ratio * v {
-                continue;
-            }
-            if secondary.is_none_or(|(_, best)| v > best) {
-                secondary = Some((i, v));
-            }
-        }
-
-        let primary_db = self.peak_db(primary);
-        match secondary {
-            Some((i, _)) => 0.5 * (primary_db + self.peak_db(i)),
-            None if primary_db >= s.lone_mode_speech_db => primary_db - 0.5 * s.lone_mode_gap_db,
-            None => primary_db + 0.5 * s.lone_mode_gap_db,
-        }
-    }
-
-    /// Level of the peak at bin `i`, refined to sub-bin precision by a parabola through it and
-    /// its neighbours.
-    fn peak_db(&self, i: usize) -> f32 {
-        let h = &self.smoothed;
-        let mut offset = 0.0;
-        if i > 0 && i + 1 < h.len() {
-            let (l, c, r) = (h[i - 1], h[i], h[i + 1]);
-            let curvature = l - 2.0 * c + r;
-            if curvature < 0.0 {
-                offset = (0.5 * (l - r) / curvature).clamp(-0.5, 0.5);
-            }
-        }
-        self.floor_db + (i as f32 + 0.5 + offset) * self.settings.bin_db
+        threshold_from_smoothed(
+            &self.smoothed,
+            0..self.smoothed.len(),
+            &self.settings,
+            self.floor_db,
+        )
     }
 
     fn smooth(&mut self) {
@@ -183,6 +130,185 @@ impl EnergyHistogram {
             }
             *out = sum;
         }
+    }
+}
+
+/// The threshold (dB) from a smoothed histogram `h`: the mean of the two highest well-separated
+/// modes, or the lone-mode rules. Only bins in `occupied` are looked at; when the others are
+/// zero and `min_peak_fraction > 0` the result is that of scanning all bins (zero bins are then
+/// never peaks). It does not change when every bin is multiplied by the same positive factor.
+fn threshold_from_smoothed(
+    h: &[f32],
+    occupied: core::ops::Range<usize>,
+    s: &SilenceConfig,
+    floor_db: f32,
+) -> f32 {
+    let Some((primary, primary_height)) = h[occupied.clone()].iter().copied().enumerate().fold(
+        None,
+        |best: Option<(usize, f32)>, (i, v)| match best {
+            Some((_, b)) if b >= v => best,
+            _ if v > 0.0 => Some((i, v)),
+            _ => best,
+        },
+    ) else {
+        return s.lone_mode_speech_db;
+    };
+    let primary = primary + occupied.start;
+
+    let min_gap_bins = s.min_peak_gap_db / s.bin_db;
+    let mut secondary: Option<(usize, f32)> = None;
+    for i in occupied {
+        let v = h[i];
+        let is_peak = (i == 0 || v > h[i - 1]) && (i + 1 == h.len() || v >= h[i + 1]);
+        if !is_peak || v < s.min_peak_fraction * primary_height {
+            continue;
+        }
+        if i == primary || ((i as f32) - (primary as f32)).abs() < min_gap_bins {
+            continue;
+        }
+        let (lo, hi) = if i < primary {
+            (i, primary)
+        } else {
+            (primary, i)
+        };
+        let valley = h[lo..=hi].iter().copied().fold(f32::INFINITY, f32::min);
+        if valley > s.max_valley_ratio * v {
+            continue;
+        }
+        if secondary.is_none_or(|(_, best)| v > best) {
+            secondary = Some((i, v));
+        }
+    }
+
+    let primary_db = peak_db(h, primary, s.bin_db, floor_db);
+    match secondary {
+        Some((i, _)) => 0.5 * (primary_db + peak_db(h, i, s.bin_db, floor_db)),
+        None if primary_db >= s.lone_mode_speech_db => primary_db - 0.5 * s.lone_mode_gap_db,
+        None => primary_db + 0.5 * s.lone_mode_gap_db,
+    }
+}
+
+/// Level of the peak at bin `i` of `h`, refined to sub-bin precision by a parabola through it
+/// and its neighbours.
+fn peak_db(h: &[f32], i: usize, bin_db: f32, floor_db: f32) -> f32 {
+    let mut offset = 0.0;
+    if i > 0 && i + 1 < h.len() {
+        let (l, c, r) = (h[i - 1], h[i], h[i + 1]);
+        let curvature = l - 2.0 * c + r;
+        if curvature < 0.0 {
+            offset = (0.5 * (l - r) / curvature).clamp(-0.5, 0.5);
+        }
+    }
+    floor_db + (i as f32 + 0.5 + offset) * bin_db
+}
+
+/// Stored weights are turned back into true weights once the pending fade falls below this.
+const RESCALE_BELOW: f32 = 1e-20;
+
+/// The exponentially fading histogram of adaptive streaming: the threshold of
+/// [`EnergyHistogram`] after every frame, at a fraction of its cost.
+///
+/// The smoothed histogram is kept up to date as frames arrive (smoothing is linear: one frame
+/// adds the Gaussian kernel around its bin), and fading is one pending factor: stored weights
+/// are true weights divided by it, and are rescaled only when it gets small. Peak picking does
+/// not depend on a common factor and looks only at bins that ever held a frame. So the
+/// threshold has the same definition as `EnergyHistogram`'s on the same faded counts and
+/// differs only by float rounding (the convolution is accumulated, not recomputed); faded-out
+/// bins (below 1e-20) are zeroed at rescaling instead of every frame. Allocates only in `new`.
+#[derive(Clone, Debug)]
+pub struct FadingHistogram {
+    settings: SilenceConfig,
+    floor_db: f32,
+    smoothed: Vec<f32>,
+    kernel: Vec<f32>,
+    /// True weight = stored weight * `pending`.
+    pending: f32,
+    /// Bins that may be non-zero in `smoothed`.
+    occupied: core::ops::Range<usize>,
+}
+
+impl FadingHistogram {
+    /// An empty histogram for the silence settings and power floor of `cfg`.
+    pub fn new(cfg: &FrontEndConfig) -> Self {
+        let base = EnergyHistogram::new(cfg);
+        Self {
+            settings: base.settings,
+            floor_db: base.floor_db,
+            smoothed: base.smoothed,
+            kernel: base.kernel,
+            pending: 1.0,
+            occupied: 0..0,
+        }
+    }
+
+    /// Removes all counts.
+    pub fn clear(&mut self) {
+        self.smoothed.iter_mut().for_each(|c| *c = 0.0);
+        self.pending = 1.0;
+        self.occupied = 0..0;
+    }
+
+    /// Counts one frame's log energy (frames at the power floor are ignored).
+    pub fn add(&mut self, log_energy: f32) {
+        let offset = (log_energy_to_db(log_energy) - self.floor_db) / self.settings.bin_db;
+        if offset.is_nan() || offset < 0.5 {
+            return;
+        }
+        let n = self.smoothed.len();
+        let bin = (offset as usize).min(n - 1);
+        let half = self.kernel.len() / 2;
+        let lo = bin.saturating_sub(half);
+        let hi = (bin + half).min(n - 1);
+        let weight = 1.0 / self.pending;
+        for (i, out) in self.smoothed[lo..=hi].iter_mut().enumerate() {
+            *out += weight * self.kernel[lo + i + half - bin];
+        }
+        self.occupied = if self.occupied.is_empty() {
+            lo..hi + 1
+        } else {
+            self.occupied.start.min(lo)..self.occupied.end.max(hi + 1)
+        };
+    }
+
+    /// Multiplies all counts by `factor` (0 < factor <= 1).
+    pub fn decay(&mut self, factor: f32) {
+        self.pending *= factor;
+        if self.pending < RESCALE_BELOW {
+            self.rescale();
+        }
+    }
+
+    /// Turns stored weights into true weights and zeroes the faded-out bins.
+    fn rescale(&mut self) {
+        let factor = self.pending;
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (i, c) in self.smoothed.iter_mut().enumerate() {
+            *c *= factor;
+            if *c < RESCALE_BELOW {
+                *c = 0.0;
+            } else {
+                lo = lo.min(i);
+                hi = i + 1;
+            }
+        }
+        self.occupied = if lo < hi { lo..hi } else { 0..0 };
+        self.pending = 1.0;
+    }
+
+    /// The silence threshold for the frames counted so far, in log-energy units.
+    pub fn threshold(&self) -> f32 {
+        // With a zero peak fraction, empty bins can count as peaks: scan them all then.
+        let scan = if self.settings.min_peak_fraction > 0.0 {
+            self.occupied.clone()
+        } else {
+            0..self.smoothed.len()
+        };
+        db_to_log_energy(threshold_from_smoothed(
+            &self.smoothed,
+            scan,
+            &self.settings,
+            self.floor_db,
+        ))
     }
 }
 
@@ -225,5 +351,42 @@ mod tests {
         let floor = [libm::logf(cfg.power_floor); 100];
         let t = log_energy_to_db(silence_threshold(&floor, &cfg));
         assert_eq!(t, cfg.silence.lone_mode_speech_db);
+    }
+
+    #[test]
+    fn fading_histogram_tracks_the_recomputed_threshold() {
+        let cfg = FrontEndConfig::default();
+        // Speech and pauses, then a louder talker, then digital silence: the threshold moves.
+        let mut e = energies_db(&[(-60.0, 4.0, 300), (-20.0, 8.0, 700)]);
+        e.extend(energies_db(&[(-45.0, 4.0, 200), (-10.0, 8.0, 900)]));
+        e.extend([libm::logf(cfg.power_floor); 300]);
+        let decay = libm::expf(-1.0 / 300.0);
+        let mut exact = EnergyHistogram::new(&cfg);
+        let mut fading = FadingHistogram::new(&cfg);
+        assert_eq!(fading.threshold(), exact.threshold());
+        let mut worst = 0.0f32;
+        for &x in &e {
+            exact.decay(decay);
+            exact.add(x);
+            fading.decay(decay);
+            fading.add(x);
+            let (a, b) = (exact.threshold(), fading.threshold());
+            worst = worst.max((log_energy_to_db(a) - log_energy_to_db(b)).abs());
+        }
+        assert!(worst < 1e-3, "thresholds differ by up to {worst} dB");
+        // Many time constants later the pending factor has been rescaled several times.
+        for _ in 0..40_000 {
+            exact.decay(decay);
+            exact.add(e[500]);
+            fading.decay(decay);
+            fading.add(e[500]);
+        }
+        let (a, b) = (exact.threshold(), fading.threshold());
+        assert!((log_energy_to_db(a) - log_energy_to_db(b)).abs() < 1e-3);
+        fading.clear();
+        assert_eq!(
+            fading.threshold(),
+            db_to_log_energy(cfg.silence.lone_mode_speech_db)
+        );
     }
 }

@@ -11,7 +11,7 @@ use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
 use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
-use super::silence::EnergyHistogram;
+use super::silence::{EnergyHistogram, FadingHistogram};
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
@@ -47,7 +47,10 @@ struct NormState {
     scope: MeanScope,
     means: RawFrame,
     threshold: f32,
+    /// The calibration's histogram (exactly the batch one).
     histogram: EnergyHistogram,
+    /// The adaptive mode's fading histogram.
+    fading: FadingHistogram,
     calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
@@ -90,6 +93,7 @@ impl NormState {
             means: [0.0; RAW_DIMS],
             threshold: 0.0,
             histogram: EnergyHistogram::new(cfg),
+            fading: FadingHistogram::new(cfg),
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -103,6 +107,7 @@ impl NormState {
     /// Forgets everything learnt; allocates nothing.
     fn restart(&mut self) {
         self.histogram.clear();
+        self.fading.clear();
         self.calibration.clear();
         self.frames_seen = 0;
         self.calibrating_until = self.warmup_frames;
@@ -141,19 +146,23 @@ impl NormState {
                 self.calibration.len() >= frames
             }
             Mode::Adaptive { decay } => {
-                self.histogram.decay(decay);
-                false
+                self.fading.decay(decay);
+                self.fading.add(raw[0]);
+                self.threshold = self.fading.threshold();
+                self.track_provisional(raw);
+                return;
             }
         };
         self.histogram.add(raw[0]);
+        self.threshold = self.histogram.threshold();
         self.track_provisional(raw);
         if calibration_done {
             self.finish_calibration();
         }
     }
 
+    /// Updates the running means with `raw` (against the threshold just updated).
     fn track_provisional(&mut self, raw: &RawFrame) {
-        self.threshold = self.histogram.threshold();
         let in_scope = self.scope == MeanScope::AllFrames || raw[0] >= self.threshold;
         if in_scope || self.running.count() == 0 {
             self.running.update(raw);
