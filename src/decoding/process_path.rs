@@ -11,6 +11,7 @@
 //! [`Prev`] is built from (S, T) directly.
 
 use super::{DecodeSettings, StateLines, FRAMES_PER_FACE};
+use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::model::{Model, SEQUENCE_LEN};
 use serde::{Deserialize, Serialize};
 
@@ -56,11 +57,75 @@ pub fn window_best(
     obs: &[[u8; 5]],
     len: usize,
 ) -> WindowBest {
+    score_window(model, settings, obs, len, |_, _| {}, |_, _| {})
+}
+
+/// Every candidate score of one window, kept so that the soft output can reuse them.
+/// Allocated once per decoder ([`WindowScores::new`]); filling it allocates nothing.
+#[derive(Clone, Debug)]
+pub struct WindowScores {
+    /// Score of each face state, `-inf` when states may not compete on the line.
+    pub states: Vec<f32>,
+    /// Score of each sequence's sub-sequence `1..L`.
+    pub starts: Vec<f32>,
+}
+
+impl WindowScores {
+    /// Room for the states and sequences of `model`.
+    pub fn new(model: &Model) -> Self {
+        Self {
+            states: vec![f32::NEG_INFINITY; model.states.len()],
+            starts: vec![f32::NEG_INFINITY; model.sequences.len()],
+        }
+    }
+}
+
+/// [`window_best`], keeping every score in `scores` (sized by [`WindowScores::new`] for this
+/// model).
+pub fn window_best_scored(
+    model: &Model,
+    settings: &DecodeSettings,
+    obs: &[[u8; 5]],
+    len: usize,
+    scores: &mut WindowScores,
+) -> WindowBest {
+    scores
+        .states
+        .iter_mut()
+        .for_each(|p| *p = f32::NEG_INFINITY);
+    let WindowScores { states, starts } = scores;
+    score_window(
+        model,
+        settings,
+        obs,
+        len,
+        |n, p| {
+            if let Some(slot) = states.get_mut(n) {
+                *slot = p;
+            }
+        },
+        |s, p| {
+            if let Some(slot) = starts.get_mut(s) {
+                *slot = p;
+            }
+        },
+    )
+}
+
+fn score_window(
+    model: &Model,
+    settings: &DecodeSettings,
+    obs: &[[u8; 5]],
+    len: usize,
+    mut on_state: impl FnMut(usize, f32),
+    mut on_start: impl FnMut(usize, f32),
+) -> WindowBest {
     debug_assert_eq!(obs.len(), FRAMES_PER_FACE * len);
     let mut state = (0u16, f32::NEG_INFINITY);
     if len == 1 || settings.state_lines == StateLines::Held {
         for n in 0..model.states.len() {
             let p = model.units.score(model.state_unit(n), obs);
+            on_state(n, p);
             if p > state.1 {
                 state = (n as u16, p);
             }
@@ -69,11 +134,25 @@ pub fn window_best(
     let mut start = (0u16, f32::NEG_INFINITY);
     for s in 0..model.sequences.len() {
         let p = model.units.score(model.sequence_unit(s, 0, len), obs);
+        on_start(s, p);
         if p > start.1 {
             start = (s as u16, p);
         }
     }
     WindowBest { state, start }
+}
+
+/// Score of continuing the previous line's sequence over the next `len` frames, when ProcessPath
+/// considers it (the previous line ended inside a sequence with room for `len` more frames).
+pub fn continuation_score(model: &Model, prev: Prev, obs: &[[u8; 5]], len: usize) -> Option<f32> {
+    match prev {
+        Prev::Sequence { seq, end } if end as usize + len <= SEQUENCE_LEN => Some(
+            model
+                .units
+                .score(model.sequence_unit(seq as usize, end as usize, len), obs),
+        ),
+        _ => None,
+    }
 }
 
 /// The decision of ProcessPath for one line, given the window's best alternatives.
@@ -84,22 +163,26 @@ pub fn decide(
     len: usize,
     best: &WindowBest,
 ) -> LineChoice {
+    decide_scored(prev, len, best, continuation_score(model, prev, obs, len))
+}
+
+/// [`decide`] with the continuation already scored ([`continuation_score`]).
+pub fn decide_scored(
+    prev: Prev,
+    len: usize,
+    best: &WindowBest,
+    continuation: Option<f32>,
+) -> LineChoice {
     let (state_n, state_p) = best.state;
-    if let Prev::Sequence { seq, end } = prev {
-        let end = end as usize;
-        if end + len <= SEQUENCE_LEN {
-            let p = model
-                .units
-                .score(model.sequence_unit(seq as usize, end, len), obs);
-            if p >= state_p {
-                return LineChoice {
-                    next: Prev::Sequence {
-                        seq,
-                        end: (end + len) as u8,
-                    },
-                    score: p,
-                };
-            }
+    if let (Prev::Sequence { seq, end }, Some(p)) = (prev, continuation) {
+        if p >= state_p {
+            return LineChoice {
+                next: Prev::Sequence {
+                    seq,
+                    end: end + len as u8,
+                },
+                score: p,
+            };
         }
     }
     let (seq, seq_p) = best.start;
@@ -133,73 +216,116 @@ pub fn soft_shapes(
     obs: &[[u8; 5]],
     len: usize,
     temperature: f32,
-    out: &mut [crate::face::FaceShape],
+    out: &mut [FaceShape],
 ) {
-    let scale = 1.0 / (temperature.max(1e-6) * (FRAMES_PER_FACE * len) as f32);
     let states_allowed = len == 1 || settings.state_lines == StateLines::Held;
-    let continuation = match prev {
-        Prev::Sequence { seq, end } if end as usize + len <= SEQUENCE_LEN => {
-            Some((seq as usize, end as usize))
+    let mut mix = SoftMix::new(out, len, temperature);
+    if states_allowed {
+        for n in 0..model.states.len() {
+            let shape = model.states[n];
+            mix.add(model.units.score(model.state_unit(n), obs), &move |_| shape);
         }
-        _ => None,
-    };
-    for o in out[..len].iter_mut() {
-        o.xy = [0.0; crate::face::SHAPE_DIMS];
     }
-    // One pass with a running maximum: when a better score arrives, what was accumulated is
-    // rescaled, so every weight stays within (0, 1] and nothing is scored twice.
-    let mut best = f32::NEG_INFINITY;
-    let mut total = 0.0f32;
-    let mut add = |score: f32, shape_at: &dyn Fn(usize) -> crate::face::FaceShape| {
+    for (s, seq) in model.sequences.iter().enumerate() {
+        mix.add(
+            model.units.score(model.sequence_unit(s, 0, len), obs),
+            &|k| seq[k],
+        );
+    }
+    if let Prev::Sequence { seq, end } = prev {
+        if let Some(p) = continuation_score(model, prev, obs, len) {
+            let (seq, end) = (&model.sequences[seq as usize], end as usize);
+            mix.add(p, &move |k| seq[end + k]);
+        }
+    }
+    mix.finish();
+}
+
+/// [`soft_shapes`] from the scores the decision already computed: `scores` from
+/// [`window_best_scored`] on the same window and `continuation` from [`continuation_score`].
+/// Gives the same shapes bit for bit, without scoring any candidate again.
+pub fn soft_shapes_scored(
+    model: &Model,
+    prev: Prev,
+    scores: &WindowScores,
+    continuation: Option<f32>,
+    len: usize,
+    temperature: f32,
+    out: &mut [FaceShape],
+) {
+    let mut mix = SoftMix::new(out, len, temperature);
+    // States that did not compete were left at -inf, which `add` skips.
+    for (shape, &p) in model.states.iter().zip(&scores.states) {
+        mix.add(p, &move |_| *shape);
+    }
+    for (seq, &p) in model.sequences.iter().zip(&scores.starts) {
+        mix.add(p, &|k| seq[k]);
+    }
+    if let (Prev::Sequence { seq, end }, Some(p)) = (prev, continuation) {
+        let (seq, end) = (&model.sequences[seq as usize], end as usize);
+        mix.add(p, &move |k| seq[end + k]);
+    }
+    mix.finish();
+}
+
+/// The running posterior-weighted sum of [`soft_shapes`].
+struct SoftMix<'a> {
+    out: &'a mut [FaceShape],
+    scale: f32,
+    best: f32,
+    total: f32,
+}
+
+impl<'a> SoftMix<'a> {
+    fn new(out: &'a mut [FaceShape], len: usize, temperature: f32) -> Self {
+        let out = &mut out[..len];
+        for o in out.iter_mut() {
+            o.xy = [0.0; SHAPE_DIMS];
+        }
+        Self {
+            out,
+            scale: 1.0 / (temperature.max(1e-6) * (FRAMES_PER_FACE * len) as f32),
+            best: f32::NEG_INFINITY,
+            total: 0.0,
+        }
+    }
+
+    /// One pass with a running maximum: when a better score arrives, what was accumulated is
+    /// rescaled, so every weight stays within (0, 1] and nothing is scored twice.
+    fn add(&mut self, score: f32, shape_at: &dyn Fn(usize) -> FaceShape) {
         if !score.is_finite() {
             return;
         }
-        if score > best {
-            let factor = if best.is_finite() {
-                libm::expf((best - score) * scale)
+        if score > self.best {
+            let factor = if self.best.is_finite() {
+                libm::expf((self.best - score) * self.scale)
             } else {
                 0.0
             };
-            total *= factor;
-            for o in out[..len].iter_mut() {
+            self.total *= factor;
+            for o in self.out.iter_mut() {
                 o.xy.iter_mut().for_each(|v| *v *= factor);
             }
-            best = score;
+            self.best = score;
         }
-        let w = libm::expf((score - best) * scale);
+        let w = libm::expf((score - self.best) * self.scale);
         if w < 1e-6 {
             return;
         }
-        total += w;
-        for (k, o) in out[..len].iter_mut().enumerate() {
+        self.total += w;
+        for (k, o) in self.out.iter_mut().enumerate() {
             let s = shape_at(k);
             for (a, b) in o.xy.iter_mut().zip(s.xy.iter()) {
                 *a += w * b;
             }
         }
-    };
-    if states_allowed {
-        for n in 0..model.states.len() {
-            let shape = model.states[n];
-            add(model.units.score(model.state_unit(n), obs), &move |_| shape);
-        }
     }
-    for (s, seq) in model.sequences.iter().enumerate() {
-        add(
-            model.units.score(model.sequence_unit(s, 0, len), obs),
-            &|k| seq[k],
-        );
-    }
-    if let Some((s, end)) = continuation {
-        let seq = &model.sequences[s];
-        add(
-            model.units.score(model.sequence_unit(s, end, len), obs),
-            &move |k| seq[end + k],
-        );
-    }
-    if total > 0.0 {
-        for o in out[..len].iter_mut() {
-            o.xy.iter_mut().for_each(|v| *v /= total);
+
+    fn finish(self) {
+        if self.total > 0.0 {
+            for o in self.out.iter_mut() {
+                o.xy.iter_mut().for_each(|v| *v /= self.total);
+            }
         }
     }
 }

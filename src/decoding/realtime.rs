@@ -1,7 +1,9 @@
 //! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
 
 use super::offline::encode;
-use super::process_path::{decide, soft_shapes, window_best, Prev};
+use super::process_path::{
+    continuation_score, decide_scored, soft_shapes_scored, window_best_scored, Prev, WindowScores,
+};
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd};
 use crate::model::Model;
@@ -48,6 +50,8 @@ pub struct RealtimeDecoder {
     voiced: usize,
     next_index: u64,
     smoother: RealtimeSmoother,
+    /// Every candidate's score on the current window, reused by the soft output.
+    scores: WindowScores,
 }
 
 impl RealtimeDecoder {
@@ -70,6 +74,7 @@ impl RealtimeDecoder {
             voiced: 0,
             next_index: 0,
             smoother: RealtimeSmoother::new(smoothing, model.layout.closed_lip_height),
+            scores: WindowScores::new(model),
         }
     }
 
@@ -96,15 +101,16 @@ impl RealtimeDecoder {
         self.filled = 0;
         self.voiced = 0;
         let (shape, source, log_prob) = if voiced {
-            let best = window_best(model, &self.settings, &self.window, 1);
-            let choice = decide(model, self.prev, &self.window, 1, &best);
+            let best = window_best_scored(model, &self.settings, &self.window, 1, &mut self.scores);
+            let continuation = continuation_score(model, self.prev, &self.window, 1);
+            let choice = decide_scored(self.prev, 1, &best, continuation);
             let mut soft = [crate::face::FaceShape::default(); 1];
             if let Some(t) = self.settings.soft_temperature {
-                soft_shapes(
+                soft_shapes_scored(
                     model,
-                    &self.settings,
                     self.prev,
-                    &self.window,
+                    &self.scores,
+                    continuation,
                     1,
                     t,
                     &mut soft,
