@@ -94,6 +94,9 @@ pub struct FrameAnalyser {
     cepstra: Vec<f32>,
     floor: f32,
     remove_dc: bool,
+    /// Bins `used_bins ..` have zero weight in every band and in the energy: their power is
+    /// never computed.
+    used_bins: usize,
 }
 
 impl FrameAnalyser {
@@ -103,12 +106,25 @@ impl FrameAnalyser {
         let fft_len = timing.buffer_len().next_power_of_two().max(4);
         let spectrum = RealPowerSpectrum::new(fft_len);
         let bins = spectrum.bins();
+        let bank = FilterBank::new(cfg, sample_rate, fft_len);
+        let band_end = bank
+            .bands
+            .iter()
+            .map(|b| b.first_bin + b.weights.len())
+            .max()
+            .unwrap_or(0);
+        let energy_end = bank
+            .energy_weights
+            .iter()
+            .rposition(|&w| w != 0.0)
+            .map_or(0, |k| k + 1);
         Self {
             windows: WindowCache::new(&timing),
             spectrum,
             frame: vec![0.0; fft_len],
             power: vec![0.0; bins],
-            bank: FilterBank::new(cfg, sample_rate, fft_len),
+            used_bins: band_end.max(energy_end).clamp(1, bins),
+            bank,
             log_mel: vec![0.0; cfg.mel_bands],
             cepstra: cepstral_matrix(cfg),
             floor: cfg.power_floor,
@@ -147,10 +163,17 @@ impl FrameAnalyser {
         for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(window) {
             *dst = (x - mean) * w;
         }
-        self.spectrum.compute(&self.frame, &mut self.power);
+        // Bins above the filter bank (above 8 kHz: two thirds of them at 48 kHz) would only
+        // add zero-weighted terms to the sums below.
+        self.spectrum
+            .compute_bins(&self.frame, &mut self.power, self.used_bins);
+        let used = self.used_bins;
 
         let mut energy = 0.0f32;
-        for (&p, &w) in self.power.iter().zip(&self.bank.energy_weights) {
+        for (&p, &w) in self.power[..used]
+            .iter()
+            .zip(&self.bank.energy_weights[..used])
+        {
             energy += p * w;
         }
         for (log_mel, band) in self.log_mel.iter_mut().zip(&self.bank.bands) {

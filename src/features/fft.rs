@@ -48,8 +48,10 @@ impl RealPowerSpectrum {
         self.len / 2 + 1
     }
 
-    /// Writes the power spectrum of `frame` (length `n`) into `power` (length `n/2 + 1`).
-    pub fn compute(&mut self, frame: &[f32], power: &mut [f32]) {
+    /// Writes the power spectrum of `frame` (length `n`) into `power[..bins]`, `bins <= n/2 + 1`
+    /// (a filter bank needs only the bins it covers); the rest of `power` is left as it was.
+    /// A bin's value does not depend on `bins`.
+    pub fn compute_bins(&mut self, frame: &[f32], power: &mut [f32], bins: usize) {
         let half = self.len / 2;
         for (z, pair) in self.packed.iter_mut().zip(frame.chunks_exact(2)) {
             *z = Complex32::new(pair[0], pair[1]);
@@ -59,8 +61,10 @@ impl RealPowerSpectrum {
 
         let z0 = self.packed[0];
         power[0] = square(z0.re + z0.im);
-        power[half] = square(z0.re - z0.im);
-        for (k, out) in power.iter_mut().enumerate().take(half).skip(1) {
+        if bins > half {
+            power[half] = square(z0.re - z0.im);
+        }
+        for (k, out) in power.iter_mut().enumerate().take(half.min(bins)).skip(1) {
             let a = self.packed[k];
             let b = self.packed[half - k].conj();
             let even = (a + b) * 0.5;
@@ -87,7 +91,8 @@ mod tests {
             .collect();
         let mut spectrum = RealPowerSpectrum::new(n);
         let mut power = vec![0.0; spectrum.bins()];
-        spectrum.compute(&frame, &mut power);
+        let bins = spectrum.bins();
+        spectrum.compute_bins(&frame, &mut power, bins);
         for (k, &p) in power.iter().enumerate() {
             let (mut re, mut im) = (0.0f64, 0.0f64);
             for (i, &x) in frame.iter().enumerate() {

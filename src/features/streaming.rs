@@ -357,16 +357,7 @@ impl StreamingFrontEnd {
     /// emits the frame whose lookahead it completes.
     fn analyse_next(&mut self, sink: &mut impl FnMut(&StreamFrame)) {
         let k = self.next_raw;
-        let start = self.timing.window_start(k);
-        let ring_len = self.ring.len() as i64;
-        for (j, slot) in self.window.iter_mut().enumerate() {
-            let pos = start + j as i64;
-            *slot = if pos >= 0 && pos < self.written as i64 {
-                self.ring[(pos % ring_len) as usize]
-            } else {
-                0.0
-            };
-        }
+        self.fill_window(self.timing.window_start(k));
         let raw = self.analyser.analyse(&self.window, self.timing.phase(k));
         let slots = self.frames.len() as u64;
         self.frames[(k % slots) as usize] = raw;
@@ -376,6 +367,28 @@ impl StreamingFrontEnd {
         let lookahead = self.lookahead_frames() as u64;
         if k >= lookahead {
             self.emit(k - lookahead, k, sink);
+        }
+    }
+
+    /// Copies input samples `start ..` into the analysis window, zero where there is no sample
+    /// (before the stream or past what was received). The ring holds the newest `ring.len()`
+    /// samples, which cover every window, so the copy is at most two contiguous runs.
+    fn fill_window(&mut self, start: i64) {
+        let ring_len = self.ring.len() as i64;
+        let written = self.written as i64;
+        let len = self.window.len() as i64;
+        // Window positions [lo, hi) have samples; the rest are zero.
+        let lo = (-start).clamp(0, len);
+        let hi = (written - start).clamp(lo, len);
+        self.window[..lo as usize].fill(0.0);
+        self.window[hi as usize..].fill(0.0);
+        let mut j = lo;
+        while j < hi {
+            let at = (start + j).rem_euclid(ring_len);
+            let run = (hi - j).min(ring_len - at);
+            self.window[j as usize..(j + run) as usize]
+                .copy_from_slice(&self.ring[at as usize..(at + run) as usize]);
+            j += run;
         }
     }
 
