@@ -256,29 +256,29 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
     };
     let smoothing = SmoothingSettings::default();
     // The paper's hard output (the CLI's default), and the worklet's configuration: soft output
-    // at the default temperature (`wasm::engine::LiveSynth`).
-    for (key, label, soft_temperature) in [
+    // at the default temperature with the low-latency options (`wasm::engine::LiveSynth`).
+    let paper = RealtimeOptions {
+        smoothing: smoothing.clone(),
+        ..RealtimeOptions::default()
+    };
+    let live = RealtimeOptions {
+        soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
+        ..paper.clone()
+    }
+    .low_latency();
+    for (key, label, options) in [
         (
             "realtime_step",
             "real-time step (front end + decoder + smoothing)",
-            None,
+            paper,
         ),
         (
             "realtime_step_live",
-            "real-time step as in the worklet (soft output)",
-            Some(DEFAULT_SOFT_TEMPERATURE),
+            "real-time step as in the worklet (soft, low latency)",
+            live,
         ),
     ] {
-        match RealtimeSynth::new(
-            model.clone(),
-            rate,
-            realtime::adaptive(),
-            RealtimeOptions {
-                smoothing: smoothing.clone(),
-                soft_temperature,
-                ..RealtimeOptions::default()
-            },
-        ) {
+        match RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options) {
             Ok(mut synth) => {
                 let mut best = (f64::MAX, 0.0, 0.0, 0);
                 for _ in 0..RUNS {

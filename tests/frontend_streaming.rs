@@ -319,3 +319,64 @@ fn rejects_bad_rates_and_configs() {
     let err = StreamingFrontEnd::new(16_000, &bad_cfg, norm()).err();
     assert!(err.is_some_and(|e| e.to_string().contains("mel_bands")));
 }
+
+#[test]
+fn grouped_emission_skips_the_lookahead_and_keeps_the_first_frames_exact() {
+    let rate = 48_000;
+    let (samples, analysis) = batch(rate, false);
+    let norm = Normalisation::Fixed {
+        means: analysis.means,
+        threshold: analysis.threshold,
+    };
+    let mut front = StreamingFrontEnd::new(rate, &config(false), norm).expect("front end");
+    front.set_emit_groups(4);
+    // 1 s: frames up to 98 have complete windows; groups end at frames 3, 7, ..., 95, so 96
+    // frames are out, where waiting for the lookahead gives 97 (0..=96).
+    let frames = stream(&mut front, &samples[..48_000], &[128], false);
+    assert_eq!(frames.len(), 96);
+    let statics = |f: &[f32; 27]| {
+        let mut s = vec![f[0]];
+        s.extend_from_slice(&f[3..15]);
+        s
+    };
+    let mut differ = 0;
+    for f in &frames {
+        let k = f.index as usize;
+        let expected = &analysis.features[k];
+        assert_eq!(f.voiced, analysis.voiced[k], "voiced flag of frame {k}");
+        assert_eq!(
+            statics(&f.features),
+            statics(expected),
+            "statics of frame {k}"
+        );
+        if k % 4 < 2 {
+            assert_eq!(
+                &f.features, expected,
+                "frame {k}: its delta window is complete"
+            );
+        } else {
+            differ += usize::from(&f.features != expected);
+            // The deltas see the group's last frame repeated, exactly as batch analysis of the
+            // input up to the end of the group would.
+            let end = k - k % 4 + 3;
+            let normalised: Vec<_> = analysis.raw[..=end]
+                .iter()
+                .map(|r| subtract(r, &analysis.means))
+                .collect();
+            let truncated = expand(&normalised, &config(false));
+            assert_eq!(
+                f.features, truncated[k],
+                "frame {k} against batch up to {end}"
+            );
+        }
+    }
+    assert!(
+        differ > 40,
+        "only {differ} of the last two frames per group differ"
+    );
+    // Back to per-frame emission: equal to batch again.
+    front.reset();
+    front.set_emit_groups(1);
+    let frames = stream(&mut front, &samples, &[128], true);
+    assert_equals_batch(&frames, &analysis);
+}

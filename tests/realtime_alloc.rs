@@ -69,9 +69,17 @@ fn realtime_synthesis_allocates_nothing_per_quantum() {
         realtime::adaptive(),
         Normalisation::Calibrate { seconds: 1.0 },
     ] {
-        for soft in [None, Some(0.3)] {
+        for (soft, fast) in [
+            (None, false),
+            (Some(0.3), false),
+            (None, true),
+            (Some(0.3), true),
+        ] {
+            // `fast`: the worklet's early faces plus onsets at any sequence position.
             let options = RealtimeOptions {
                 soft_temperature: soft,
+                onset_any_position: fast,
+                early_faces: fast,
                 ..RealtimeOptions::default()
             };
             let mut synth =
@@ -87,7 +95,10 @@ fn realtime_synthesis_allocates_nothing_per_quantum() {
                 }
                 synth.reset();
             });
-            assert_eq!(n, 0, "{n} allocations ({norm:?}, soft {soft:?})");
+            assert_eq!(
+                n, 0,
+                "{n} allocations ({norm:?}, soft {soft:?}, fast {fast})"
+            );
             assert!(faces >= 70, "only {faces} faces from 3 s");
             assert_eq!(last as usize + 1, faces);
         }

@@ -25,6 +25,10 @@ pub struct EvalArgs {
     /// Real time with adaptive means instead of calibration on another clip of the speaker.
     #[arg(long)]
     adaptive: bool,
+    /// Real time with the live path's low-latency options (faces decoded without waiting for
+    /// the delta lookahead, onsets at any sequence position) instead of the paper's decoder.
+    #[arg(long)]
+    low_latency: bool,
     /// Skip the baselines.
     #[arg(long)]
     no_baselines: bool,
@@ -72,6 +76,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let settings = EvalSettings {
         realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
         skip_baselines: args.no_baselines,
+        realtime_low_latency: args.low_latency,
         soft_temperature: super::synth_cmd::soft(args.soft),
         ..EvalSettings::default()
     };

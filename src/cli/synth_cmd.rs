@@ -44,6 +44,10 @@ pub struct SynthArgs {
     /// Real time: calibrate on the first SECONDS of input (the paper); default adaptive means.
     #[arg(long, value_name = "SECONDS")]
     calibrate: Option<f32>,
+    /// Real time with the live worklet's low-latency options (faces decoded without waiting for
+    /// the delta lookahead) instead of the paper's decoder.
+    #[arg(long, requires = "realtime")]
+    low_latency: bool,
     /// Output the posterior-weighted mean of each line's candidates at this temperature (nats per
     /// acoustic frame) instead of the winner's shape; 0 gives the paper's hard decision.
     #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
@@ -78,17 +82,19 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             Some(seconds) => Normalisation::Calibrate { seconds },
             None => crate::decoding::realtime::adaptive(),
         };
-        run_realtime(
-            &model,
-            &audio.samples,
-            audio.sample_rate,
-            norm,
-            RealtimeOptions {
+        run_realtime(&model, &audio.samples, audio.sample_rate, norm, {
+            let options = RealtimeOptions {
                 smoothing,
                 voiced_min: 2,
                 soft_temperature: soft(args.soft),
-            },
-        )
+                ..RealtimeOptions::default()
+            };
+            if args.low_latency {
+                options.low_latency()
+            } else {
+                options
+            }
+        })
         .map_err(|e| CliError::at(&args.input, e))
     } else {
         let decode = DecodeSettings {

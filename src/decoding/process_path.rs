@@ -68,6 +68,9 @@ pub struct WindowScores {
     pub states: Vec<f32>,
     /// Score of each sequence's sub-sequence `1..L`.
     pub starts: Vec<f32>,
+    /// One-frame windows after silence, with onsets at any position
+    /// ([`best_onset_start`]): score of frame `p` of sequence `s` at `s * SEQUENCE_LEN + p`.
+    pub onset_starts: Vec<f32>,
 }
 
 impl WindowScores {
@@ -76,6 +79,7 @@ impl WindowScores {
         Self {
             states: vec![f32::NEG_INFINITY; model.states.len()],
             starts: vec![f32::NEG_INFINITY; model.sequences.len()],
+            onset_starts: vec![f32::NEG_INFINITY; model.sequences.len() * SEQUENCE_LEN],
         }
     }
 }
@@ -93,7 +97,7 @@ pub fn window_best_scored(
         .states
         .iter_mut()
         .for_each(|p| *p = f32::NEG_INFINITY);
-    let WindowScores { states, starts } = scores;
+    let WindowScores { states, starts, .. } = scores;
     score_window(
         model,
         settings,
@@ -140,6 +144,67 @@ fn score_window(
         }
     }
     WindowBest { state, start }
+}
+
+/// Beyond the paper, for a faster onset: the best one-frame start at any position of any
+/// sequence, as (sequence, 0-based position, score). The paper starts a sequence at its first
+/// frame, and sequences begin where speech began, nearly closed; a sound that is already open
+/// when its first face is decoded is matched better by a later frame. Needs `scores` filled by
+/// [`window_best_scored`] on the same one-frame window (position 0 is reused from it); writes
+/// every position's score into `scores.onset_starts`. Allocates nothing.
+pub fn best_onset_start(
+    model: &Model,
+    obs: &[[u8; 5]],
+    scores: &mut WindowScores,
+) -> (u16, u8, f32) {
+    debug_assert_eq!(obs.len(), FRAMES_PER_FACE);
+    let mut best = (0u16, 0u8, f32::NEG_INFINITY);
+    let WindowScores {
+        starts,
+        onset_starts,
+        ..
+    } = scores;
+    for (s, row) in onset_starts
+        .chunks_exact_mut(SEQUENCE_LEN)
+        .enumerate()
+        .take(model.sequences.len())
+    {
+        for (p, slot) in row.iter_mut().enumerate() {
+            *slot = match (p, starts.get(s)) {
+                (0, Some(&first)) => first,
+                _ => model.units.score(model.sequence_unit(s, p, 1), obs),
+            };
+            if *slot > best.2 {
+                best = (s as u16, p as u8, *slot);
+            }
+        }
+    }
+    best
+}
+
+/// [`soft_shapes_scored`] for a one-frame window after silence with onsets at any position:
+/// the candidates are the face states and every frame of every sequence
+/// ([`best_onset_start`] filled `scores.onset_starts`).
+pub fn soft_shapes_onset(
+    model: &Model,
+    scores: &WindowScores,
+    temperature: f32,
+    out: &mut [FaceShape],
+) {
+    let mut mix = SoftMix::new(out, 1, temperature);
+    for (shape, &p) in model.states.iter().zip(&scores.states) {
+        mix.add(p, &move |_| *shape);
+    }
+    for (seq, row) in model
+        .sequences
+        .iter()
+        .zip(scores.onset_starts.chunks_exact(SEQUENCE_LEN))
+    {
+        for (shape, &p) in seq.iter().zip(row) {
+            mix.add(p, &move |_| *shape);
+        }
+    }
+    mix.finish();
 }
 
 /// Score of continuing the previous line's sequence over the next `len` frames, when ProcessPath

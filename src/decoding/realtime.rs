@@ -2,7 +2,8 @@
 
 use super::offline::encode;
 use super::process_path::{
-    continuation_score, decide_scored, soft_shapes_scored, window_best_scored, Prev, WindowScores,
+    best_onset_start, continuation_score, decide_scored, soft_shapes_onset, soft_shapes_scored,
+    window_best_scored, LineChoice, Prev, WindowScores,
 };
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd};
@@ -28,14 +29,41 @@ pub struct RealtimeOptions {
     pub voiced_min: usize,
     /// Soft output temperature (see [`DecodeSettings::soft_temperature`]); `None` = paper.
     pub soft_temperature: Option<f32>,
+    /// Beyond the paper, for a faster onset: the first face after silence is decoded from its
+    /// voiced frames only (the silent frames before the sound take the first voiced frame's
+    /// symbols) and may start a sequence at any of its frames, not only the first
+    /// ([`best_onset_start`]). Opens the mouth sooner with the hard output; with the soft
+    /// output it made no difference on "aah" bursts. `false` = paper.
+    pub onset_any_position: bool,
+    /// Beyond the paper, for lower latency: a face is decoded as soon as its four frames are
+    /// analysed; the deltas of its last two frames see its last frame repeated instead of
+    /// waiting 20 ms for the next frames ([`StreamingFrontEnd::set_emit_groups`]). `false` =
+    /// paper.
+    pub early_faces: bool,
 }
 
 impl Default for RealtimeOptions {
+    /// The paper's real-time decoder (hard output, sequences start at their first frame, centred
+    /// deltas) with the default smoothing.
     fn default() -> Self {
         Self {
             smoothing: SmoothingSettings::default(),
             voiced_min: 2,
             soft_temperature: None,
+            onset_any_position: false,
+            early_faces: false,
+        }
+    }
+}
+
+impl RealtimeOptions {
+    /// The live path's low-latency settings (the worklet's): [`early_faces`](Self::early_faces)
+    /// on, the rest as `self`. On "aah" bursts the mouth reaches half its opening about 20 ms
+    /// sooner; on GRID the lip-height correlation drops by about 0.005 (`docs/architecture.md`).
+    pub fn low_latency(self) -> Self {
+        Self {
+            early_faces: true,
+            ..self
         }
     }
 }
@@ -46,12 +74,15 @@ pub struct RealtimeDecoder {
     settings: DecodeSettings,
     prev: Prev,
     window: [[u8; 5]; FRAMES_PER_FACE],
+    /// Index of the window's first voiced frame, `FRAMES_PER_FACE` while none is.
+    first_voiced: usize,
     filled: usize,
     voiced: usize,
     next_index: u64,
     smoother: RealtimeSmoother,
     /// Every candidate's score on the current window, reused by the soft output.
     scores: WindowScores,
+    onset_any_position: bool,
 }
 
 impl RealtimeDecoder {
@@ -70,11 +101,13 @@ impl RealtimeDecoder {
             settings,
             prev: Prev::Silent,
             window: [[0; 5]; FRAMES_PER_FACE],
+            first_voiced: FRAMES_PER_FACE,
             filled: 0,
             voiced: 0,
             next_index: 0,
             smoother: RealtimeSmoother::new(smoothing, model.layout.closed_lip_height),
             scores: WindowScores::new(model),
+            onset_any_position: options.onset_any_position,
         }
     }
 
@@ -83,6 +116,7 @@ impl RealtimeDecoder {
         self.prev = Prev::Silent;
         self.filled = 0;
         self.voiced = 0;
+        self.first_voiced = FRAMES_PER_FACE;
         self.next_index = 0;
         self.smoother.reset();
     }
@@ -93,19 +127,42 @@ impl RealtimeDecoder {
         self.filled += 1;
         if frame.voiced && !frame.calibrating {
             self.voiced += 1;
+            self.first_voiced = self.first_voiced.min(self.filled - 1);
         }
         if self.filled < FRAMES_PER_FACE {
             return None;
         }
         let voiced = self.voiced >= self.settings.voiced_min.max(1);
+        let first_voiced = self.first_voiced.min(FRAMES_PER_FACE - 1);
         self.filled = 0;
         self.voiced = 0;
+        self.first_voiced = FRAMES_PER_FACE;
         let (shape, source, log_prob) = if voiced {
+            let onset = self.onset_any_position && self.prev == Prev::Silent;
+            if onset {
+                // The sound starts inside this face: decode it from its voiced part, as if it
+                // had sounded all along, so that the face shows the sound and not the pause.
+                let sound = self.window[first_voiced];
+                self.window[..first_voiced]
+                    .iter_mut()
+                    .for_each(|o| *o = sound);
+            }
             let best = window_best_scored(model, &self.settings, &self.window, 1, &mut self.scores);
             let continuation = continuation_score(model, self.prev, &self.window, 1);
-            let choice = decide_scored(self.prev, 1, &best, continuation);
+            let mut choice = decide_scored(self.prev, 1, &best, continuation);
+            if onset {
+                let (seq, pos, p) = best_onset_start(model, &self.window, &mut self.scores);
+                if p >= best.state.1 {
+                    choice = LineChoice {
+                        next: Prev::Sequence { seq, end: pos + 1 },
+                        score: p,
+                    };
+                }
+            }
             let mut soft = [crate::face::FaceShape::default(); 1];
-            if let Some(t) = self.settings.soft_temperature {
+            if let (Some(t), true) = (self.settings.soft_temperature, onset) {
+                soft_shapes_onset(model, &self.scores, t, &mut soft);
+            } else if let Some(t) = self.settings.soft_temperature {
                 soft_shapes_scored(
                     model,
                     self.prev,
@@ -178,7 +235,10 @@ impl RealtimeSynth {
         normalisation: Normalisation,
         options: RealtimeOptions,
     ) -> Result<Self, FeatureError> {
-        let frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
+        let mut frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
+        if options.early_faces {
+            frontend.set_emit_groups(FRAMES_PER_FACE);
+        }
         let decoder = RealtimeDecoder::new(&model, options);
         Ok(Self {
             model,

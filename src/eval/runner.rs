@@ -80,6 +80,8 @@ pub struct EvalSettings {
     pub skip_baselines: bool,
     /// Soft output temperature for every mode (`None` = the paper's hard decision).
     pub soft_temperature: Option<f32>,
+    /// Real time with [`RealtimeOptions::low_latency`] instead of the paper's decoder.
+    pub realtime_low_latency: bool,
 }
 
 impl Default for EvalSettings {
@@ -93,6 +95,7 @@ impl Default for EvalSettings {
             nearest_frames: 30_000,
             skip_baselines: false,
             soft_temperature: None,
+            realtime_low_latency: false,
         }
     }
 }
@@ -203,17 +206,18 @@ pub fn evaluate(
                 Some(n) => n.clone(),
                 None => calibration_from(test, i, &model.frontend)?,
             };
-            let frames = run_realtime(
-                model,
-                &c.audio.samples,
-                c.audio.sample_rate,
-                norm,
-                RealtimeOptions {
-                    smoothing: settings.realtime_smoothing.clone(),
-                    voiced_min: settings.voiced_min,
-                    soft_temperature: settings.soft_temperature,
-                },
-            )?;
+            let options = RealtimeOptions {
+                smoothing: settings.realtime_smoothing.clone(),
+                voiced_min: settings.voiced_min,
+                soft_temperature: settings.soft_temperature,
+                ..RealtimeOptions::default()
+            };
+            let options = if settings.realtime_low_latency {
+                options.low_latency()
+            } else {
+                options
+            };
+            let frames = run_realtime(model, &c.audio.samples, c.audio.sample_rate, norm, options)?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok(score(i, &shapes, Some(&sources)))

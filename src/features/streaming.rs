@@ -15,6 +15,9 @@ use super::silence::{EnergyHistogram, FadingHistogram};
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
+/// Largest group for [`StreamingFrontEnd::set_emit_groups`].
+const MAX_GROUP: usize = 8;
+
 /// One output frame of the streaming front end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StreamFrame {
@@ -220,6 +223,9 @@ pub struct StreamingFrontEnd {
     delta_window: Vec<RawFrame>,
     norm: NormState,
     non_finite: u64,
+    /// Emit frames in aligned groups of this many, as soon as a group's last frame is analysed
+    /// (see [`StreamingFrontEnd::set_emit_groups`]); 0 = each frame after its delta lookahead.
+    group: u64,
 }
 
 impl StreamingFrontEnd {
@@ -237,7 +243,8 @@ impl StreamingFrontEnd {
             analyser: FrameAnalyser::new(sample_rate, cfg),
             ring: vec![0.0; timing.buffer_len()],
             window: vec![0.0; timing.buffer_len()],
-            frames: vec![[0.0; 13]; kernel.len()],
+            // Room for a delta window that reaches back from the first frame of a group.
+            frames: vec![[0.0; 13]; kernel.len() + MAX_GROUP - 1],
             delta_window: vec![[0.0; 13]; kernel.len()],
             norm: NormState::new(&norm, cfg),
             kernel,
@@ -248,7 +255,23 @@ impl StreamingFrontEnd {
             next_raw: 0,
             next_emit: 0,
             non_finite: 0,
+            group: 0,
         })
+    }
+
+    /// Beyond the paper, for lower latency: emits frames in aligned groups of `frames` (frames
+    /// `g*frames ..` of the stream, e.g. the 4 frames of one 40 ms face) as soon as the group's
+    /// last frame is analysed, instead of waiting for each frame's delta lookahead. The deltas
+    /// of the group's last `delta_window` frames then see the group's last frame repeated, as
+    /// batch analysis does at the end of a recording; the others are unchanged. Saves the
+    /// lookahead (20 ms with the defaults) for the group's last frame. `0` or `1` restores the
+    /// default; values are capped at 8. No effect with causal deltas (no lookahead).
+    pub fn set_emit_groups(&mut self, frames: usize) {
+        self.group = if frames > 1 && self.lookahead_frames() > 0 {
+            frames.min(MAX_GROUP) as u64
+        } else {
+            0
+        };
     }
 
     /// Feeds a block of samples (any length, including 0) and hands every completed frame to
@@ -364,6 +387,14 @@ impl StreamingFrontEnd {
         self.next_raw += 1;
         self.norm.observe(&raw);
 
+        if self.group > 0 {
+            if (k + 1) % self.group == 0 {
+                while self.next_emit <= k {
+                    self.emit(self.next_emit, k, sink);
+                }
+            }
+            return;
+        }
         let lookahead = self.lookahead_frames() as u64;
         if k >= lookahead {
             self.emit(k - lookahead, k, sink);

@@ -100,7 +100,8 @@ pub struct LiveSynth {
 impl LiveSynth {
     /// Parses `model_bytes` and prepares live synthesis at `sample_rate` Hz. With
     /// `calibrate_seconds > 0` the first seconds of input calibrate the silence threshold and the
-    /// means (the paper); otherwise running means adapt continuously.
+    /// means (the paper); otherwise running means adapt continuously. Faces are decoded with
+    /// [`RealtimeOptions::low_latency`] (20 ms sooner than the paper's decoder).
     #[wasm_bindgen(constructor)]
     pub fn new(
         model_bytes: &[u8],
@@ -134,7 +135,9 @@ impl LiveSynth {
             smoothing,
             voiced_min: 2,
             soft_temperature: soft(DEFAULT_SOFT_TEMPERATURE),
-        };
+            ..RealtimeOptions::default()
+        }
+        .low_latency();
         let synth = RealtimeSynth::new(model, sample_rate, norm, options).map_err(js_err)?;
         Ok(LiveSynth {
             synth,
@@ -275,6 +278,7 @@ impl Synthesizer {
                     smoothing,
                     voiced_min: 2,
                     soft_temperature: soft(soft_temperature),
+                    ..RealtimeOptions::default()
                 },
             )
             .map_err(js_err)?
