@@ -33,7 +33,7 @@ pub struct RealtimeOptions {
     /// voiced frames only (the silent frames before the sound take the first voiced frame's
     /// symbols) and may start a sequence at any of its frames, not only the first
     /// ([`best_onset_start`]). Opens the mouth sooner with the hard output; with the soft
-    /// output it made no difference on "aah" bursts. `false` = paper.
+    /// output it was slower on "aah" bursts (`docs/architecture.md`). `false` = paper.
     pub onset_any_position: bool,
     /// Beyond the paper, for lower latency: a face is decoded as soon as its four frames are
     /// analysed; the deltas of its last two frames see its last frame repeated instead of

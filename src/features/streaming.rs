@@ -338,7 +338,8 @@ impl StreamingFrontEnd {
 
     /// Delay from the end of a frame's step to the moment it is emitted: the half window that
     /// reaches past the step plus the delta lookahead (27.5 ms with the defaults, 7.5 ms with
-    /// causal deltas).
+    /// causal deltas). With [`set_emit_groups`](Self::set_emit_groups) a group's last frame
+    /// comes 7.5 ms after its step and the earlier ones wait for it.
     pub fn latency_ms(&self) -> f32 {
         self.lookahead_frames() as f32 * self.cfg.frame_ms
             + 0.5 * (self.cfg.window_ms - self.cfg.frame_ms)
