@@ -11,9 +11,12 @@ use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
 use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
-use super::silence::EnergyHistogram;
+use super::silence::{EnergyHistogram, FadingHistogram};
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
+
+/// Largest group for [`StreamingFrontEnd::set_emit_groups`].
+const MAX_GROUP: usize = 8;
 
 /// One output frame of the streaming front end.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +50,10 @@ struct NormState {
     scope: MeanScope,
     means: RawFrame,
     threshold: f32,
+    /// The calibration's histogram (exactly the batch one).
     histogram: EnergyHistogram,
+    /// The adaptive mode's fading histogram.
+    fading: FadingHistogram,
     calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
@@ -90,6 +96,7 @@ impl NormState {
             means: [0.0; RAW_DIMS],
             threshold: 0.0,
             histogram: EnergyHistogram::new(cfg),
+            fading: FadingHistogram::new(cfg),
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -103,6 +110,7 @@ impl NormState {
     /// Forgets everything learnt; allocates nothing.
     fn restart(&mut self) {
         self.histogram.clear();
+        self.fading.clear();
         self.calibration.clear();
         self.frames_seen = 0;
         self.calibrating_until = self.warmup_frames;
@@ -141,19 +149,23 @@ impl NormState {
                 self.calibration.len() >= frames
             }
             Mode::Adaptive { decay } => {
-                self.histogram.decay(decay);
-                false
+                self.fading.decay(decay);
+                self.fading.add(raw[0]);
+                self.threshold = self.fading.threshold();
+                self.track_provisional(raw);
+                return;
             }
         };
         self.histogram.add(raw[0]);
+        self.threshold = self.histogram.threshold();
         self.track_provisional(raw);
         if calibration_done {
             self.finish_calibration();
         }
     }
 
+    /// Updates the running means with `raw` (against the threshold just updated).
     fn track_provisional(&mut self, raw: &RawFrame) {
-        self.threshold = self.histogram.threshold();
         let in_scope = self.scope == MeanScope::AllFrames || raw[0] >= self.threshold;
         if in_scope || self.running.count() == 0 {
             self.running.update(raw);
@@ -211,6 +223,9 @@ pub struct StreamingFrontEnd {
     delta_window: Vec<RawFrame>,
     norm: NormState,
     non_finite: u64,
+    /// Emit frames in aligned groups of this many, as soon as a group's last frame is analysed
+    /// (see [`StreamingFrontEnd::set_emit_groups`]); 0 = each frame after its delta lookahead.
+    group: u64,
 }
 
 impl StreamingFrontEnd {
@@ -228,7 +243,8 @@ impl StreamingFrontEnd {
             analyser: FrameAnalyser::new(sample_rate, cfg),
             ring: vec![0.0; timing.buffer_len()],
             window: vec![0.0; timing.buffer_len()],
-            frames: vec![[0.0; 13]; kernel.len()],
+            // Room for a delta window that reaches back from the first frame of a group.
+            frames: vec![[0.0; 13]; kernel.len() + MAX_GROUP - 1],
             delta_window: vec![[0.0; 13]; kernel.len()],
             norm: NormState::new(&norm, cfg),
             kernel,
@@ -239,7 +255,23 @@ impl StreamingFrontEnd {
             next_raw: 0,
             next_emit: 0,
             non_finite: 0,
+            group: 0,
         })
+    }
+
+    /// Beyond the paper, for lower latency: emits frames in aligned groups of `frames` (frames
+    /// `g*frames ..` of the stream, e.g. the 4 frames of one 40 ms face) as soon as the group's
+    /// last frame is analysed, instead of waiting for each frame's delta lookahead. The deltas
+    /// of the group's last `delta_window` frames then see the group's last frame repeated, as
+    /// batch analysis does at the end of a recording; the others are unchanged. Saves the
+    /// lookahead (20 ms with the defaults) for the group's last frame. `0` or `1` restores the
+    /// default; values are capped at 8. No effect with causal deltas (no lookahead).
+    pub fn set_emit_groups(&mut self, frames: usize) {
+        self.group = if frames > 1 && self.lookahead_frames() > 0 {
+            frames.min(MAX_GROUP) as u64
+        } else {
+            0
+        };
     }
 
     /// Feeds a block of samples (any length, including 0) and hands every completed frame to
@@ -306,7 +338,8 @@ impl StreamingFrontEnd {
 
     /// Delay from the end of a frame's step to the moment it is emitted: the half window that
     /// reaches past the step plus the delta lookahead (27.5 ms with the defaults, 7.5 ms with
-    /// causal deltas).
+    /// causal deltas). With [`set_emit_groups`](Self::set_emit_groups) a group's last frame
+    /// comes 7.5 ms after its step and the earlier ones wait for it.
     pub fn latency_ms(&self) -> f32 {
         self.lookahead_frames() as f32 * self.cfg.frame_ms
             + 0.5 * (self.cfg.window_ms - self.cfg.frame_ms)
@@ -348,25 +381,46 @@ impl StreamingFrontEnd {
     /// emits the frame whose lookahead it completes.
     fn analyse_next(&mut self, sink: &mut impl FnMut(&StreamFrame)) {
         let k = self.next_raw;
-        let start = self.timing.window_start(k);
-        let ring_len = self.ring.len() as i64;
-        for (j, slot) in self.window.iter_mut().enumerate() {
-            let pos = start + j as i64;
-            *slot = if pos >= 0 && pos < self.written as i64 {
-                self.ring[(pos % ring_len) as usize]
-            } else {
-                0.0
-            };
-        }
+        self.fill_window(self.timing.window_start(k));
         let raw = self.analyser.analyse(&self.window, self.timing.phase(k));
         let slots = self.frames.len() as u64;
         self.frames[(k % slots) as usize] = raw;
         self.next_raw += 1;
         self.norm.observe(&raw);
 
+        if self.group > 0 {
+            if (k + 1) % self.group == 0 {
+                while self.next_emit <= k {
+                    self.emit(self.next_emit, k, sink);
+                }
+            }
+            return;
+        }
         let lookahead = self.lookahead_frames() as u64;
         if k >= lookahead {
             self.emit(k - lookahead, k, sink);
+        }
+    }
+
+    /// Copies input samples `start ..` into the analysis window, zero where there is no sample
+    /// (before the stream or past what was received). The ring holds the newest `ring.len()`
+    /// samples, which cover every window, so the copy is at most two contiguous runs.
+    fn fill_window(&mut self, start: i64) {
+        let ring_len = self.ring.len() as i64;
+        let written = self.written as i64;
+        let len = self.window.len() as i64;
+        // Window positions [lo, hi) have samples; the rest are zero.
+        let lo = (-start).clamp(0, len);
+        let hi = (written - start).clamp(lo, len);
+        self.window[..lo as usize].fill(0.0);
+        self.window[hi as usize..].fill(0.0);
+        let mut j = lo;
+        while j < hi {
+            let at = (start + j).rem_euclid(ring_len);
+            let run = (hi - j).min(ring_len - at);
+            self.window[j as usize..(j + run) as usize]
+                .copy_from_slice(&self.ring[at as usize..(at + run) as usize]);
+            j += run;
         }
     }
 
