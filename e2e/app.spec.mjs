@@ -111,11 +111,17 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   const db = (rms) => (rms > 0 ? 20 * Math.log10(rms) : -120);
   const silent = [];
   const speech = [];
+  // Silence: this face and the 3 before it are quiet (the live decoder keeps decoding voice for
+  // 2 faces after speech, DEFAULT_HANGOVER_FACES, so those are not silence).
+  const faceDb = (index) => {
+    const levels = run.levels.slice(4 * index, 4 * index + 4);
+    return levels.length < 4 ? null : db(Math.max(...levels));
+  };
   for (const f of faces) {
-    const levels = run.levels.slice(4 * f.index, 4 * f.index + 4);
-    if (levels.length < 4) continue;
-    const level = db(Math.max(...levels));
-    if (level < -55) silent.push(f.lipHeight);
+    const level = faceDb(f.index);
+    if (level === null) continue;
+    const quietBefore = [1, 2, 3].every((k) => f.index - k >= 0 && faceDb(f.index - k) !== null && faceDb(f.index - k) < -55);
+    if (level < -55 && quietBefore) silent.push(f.lipHeight);
     else if (level > -30) speech.push(f.lipHeight);
   }
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;

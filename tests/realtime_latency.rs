@@ -13,9 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use lipsync_hmm::decoding::{
-    realtime, FaceFrame, RealtimeOptions, RealtimeSynth, DEFAULT_SOFT_TEMPERATURE,
-};
+use lipsync_hmm::decoding::{realtime, FaceFrame, RealtimeOptions, RealtimeSynth};
 use lipsync_hmm::model::{from_bytes, Model};
 
 const RATE: u32 = 48_000;
@@ -182,10 +180,11 @@ fn lags(trace: &[f32], bursts: &[Burst]) -> (f64, f64, usize) {
     (median(moves), median(onsets), responded)
 }
 
+/// The worklet's options with the paper's decoder timing (no early faces).
 fn live_options() -> RealtimeOptions {
     RealtimeOptions {
-        soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
-        ..RealtimeOptions::default()
+        early_faces: false,
+        ..RealtimeOptions::live()
     }
 }
 

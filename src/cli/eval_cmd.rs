@@ -29,6 +29,9 @@ pub struct EvalArgs {
     /// the delta lookahead, onsets at any sequence position) instead of the paper's decoder.
     #[arg(long)]
     low_latency: bool,
+    /// Real time: silent faces after voice still decoded as voice (0 = paper).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES)]
+    hangover: usize,
     /// Skip the baselines.
     #[arg(long)]
     no_baselines: bool,
@@ -86,6 +89,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
         skip_baselines: args.no_baselines,
         realtime_low_latency: args.low_latency,
+        realtime_hangover_faces: args.hangover,
         soft_temperature: super::synth_cmd::soft(args.soft),
         voiced_min: args.voiced_min,
         bridge_faces: args.bridge,

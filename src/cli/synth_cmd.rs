@@ -60,6 +60,9 @@ pub struct SynthArgs {
     /// voice (the paper: 0).
     #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
     bridge: usize,
+    /// Real time: silent faces after voice still decoded as voice (the paper: 0).
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES)]
+    hangover: usize,
     /// Turn smoothing off.
     #[arg(long)]
     no_smooth: bool,
@@ -94,6 +97,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             let options = RealtimeOptions {
                 smoothing,
                 voiced_min: args.voiced_min,
+                hangover_faces: args.hangover,
                 soft_temperature: soft(args.soft),
                 ..RealtimeOptions::default()
             };

@@ -130,6 +130,10 @@ pub const DEFAULT_VOICED_MIN: usize = 1;
 /// default decodes as voice (320 ms; the paper: none).
 pub const DEFAULT_BRIDGE_FACES: usize = 8;
 
+/// Beyond the paper: silent faces after voice that the product's real-time default still decodes
+/// as voice (80 ms; the paper: none), see [`RealtimeOptions::hangover_faces`].
+pub const DEFAULT_HANGOVER_FACES: usize = 2;
+
 impl DecodeSettings {
     /// What the command line, `lipsync eval` and the web app use unless told otherwise: the
     /// exact search with soft output and the voicing that measured best (`docs/training.md`).

@@ -40,6 +40,11 @@ pub struct RealtimeOptions {
     /// waiting 20 ms for the next frames ([`StreamingFrontEnd::set_emit_groups`]). `false` =
     /// paper.
     pub early_faces: bool,
+    /// Beyond the paper: after a voiced face, up to this many silent faces are still decoded as
+    /// voice, the real-time counterpart of the offline gap bridging
+    /// ([`DecodeSettings::bridge_faces`]): stop closures and weak consonants inside words do not
+    /// snap the mouth shut, at the cost of closing this much later after speech. 0 = paper.
+    pub hangover_faces: usize,
 }
 
 impl Default for RealtimeOptions {
@@ -52,11 +57,26 @@ impl Default for RealtimeOptions {
             soft_temperature: None,
             onset_any_position: false,
             early_faces: false,
+            hangover_faces: 0,
         }
     }
 }
 
 impl RealtimeOptions {
+    /// What the microphone demo runs (`LiveSynth`): soft output, the product's voicing
+    /// ([`DEFAULT_VOICED_MIN`](super::DEFAULT_VOICED_MIN),
+    /// [`DEFAULT_HANGOVER_FACES`](super::DEFAULT_HANGOVER_FACES)) and
+    /// [`low_latency`](Self::low_latency).
+    pub fn live() -> Self {
+        Self {
+            voiced_min: super::DEFAULT_VOICED_MIN,
+            hangover_faces: super::DEFAULT_HANGOVER_FACES,
+            soft_temperature: Some(super::DEFAULT_SOFT_TEMPERATURE),
+            ..Self::default()
+        }
+        .low_latency()
+    }
+
     /// The live path's low-latency settings (the worklet's): [`early_faces`](Self::early_faces)
     /// on, the rest as `self`. On "aah" bursts the mouth reaches half its opening about 20 ms
     /// sooner; on GRID the lip-height correlation drops by about 0.005 (`docs/architecture.md`).
@@ -83,6 +103,9 @@ pub struct RealtimeDecoder {
     /// Every candidate's score on the current window, reused by the soft output.
     scores: WindowScores,
     onset_any_position: bool,
+    hangover_faces: usize,
+    /// Silent faces still decoded as voice before the mouth closes.
+    hangover_left: usize,
 }
 
 impl RealtimeDecoder {
@@ -108,6 +131,8 @@ impl RealtimeDecoder {
             smoother: RealtimeSmoother::new(smoothing, model.layout.closed_lip_height),
             scores: WindowScores::new(model),
             onset_any_position: options.onset_any_position,
+            hangover_faces: options.hangover_faces,
+            hangover_left: 0,
         }
     }
 
@@ -118,6 +143,7 @@ impl RealtimeDecoder {
         self.voiced = 0;
         self.first_voiced = FRAMES_PER_FACE;
         self.next_index = 0;
+        self.hangover_left = 0;
         self.smoother.reset();
     }
 
@@ -132,7 +158,13 @@ impl RealtimeDecoder {
         if self.filled < FRAMES_PER_FACE {
             return None;
         }
-        let voiced = self.voiced >= self.settings.voiced_min.max(1);
+        let sounding = self.voiced >= self.settings.voiced_min.max(1);
+        let voiced = sounding || self.hangover_left > 0;
+        self.hangover_left = if sounding {
+            self.hangover_faces
+        } else {
+            self.hangover_left.saturating_sub(1)
+        };
         let first_voiced = self.first_voiced.min(FRAMES_PER_FACE - 1);
         self.filled = 0;
         self.voiced = 0;

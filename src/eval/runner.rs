@@ -86,6 +86,8 @@ pub struct EvalSettings {
     pub soft_temperature: Option<f32>,
     /// Real time with [`RealtimeOptions::low_latency`] instead of the paper's decoder.
     pub realtime_low_latency: bool,
+    /// Real time: silent faces after voice still decoded as voice.
+    pub realtime_hangover_faces: usize,
 }
 
 impl Default for EvalSettings {
@@ -102,6 +104,7 @@ impl Default for EvalSettings {
             skip_baselines: false,
             soft_temperature: None,
             realtime_low_latency: false,
+            realtime_hangover_faces: 0,
         }
     }
 }
@@ -218,6 +221,7 @@ pub fn evaluate(
                 smoothing: settings.realtime_smoothing.clone(),
                 voiced_min: settings.voiced_min,
                 soft_temperature: settings.soft_temperature,
+                hangover_faces: settings.realtime_hangover_faces,
                 ..RealtimeOptions::default()
             };
             let options = if settings.realtime_low_latency {

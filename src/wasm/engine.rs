@@ -133,11 +133,8 @@ impl LiveSynth {
         };
         let options = RealtimeOptions {
             smoothing,
-            voiced_min: crate::decoding::DEFAULT_VOICED_MIN,
-            soft_temperature: soft(DEFAULT_SOFT_TEMPERATURE),
-            ..RealtimeOptions::default()
-        }
-        .low_latency();
+            ..RealtimeOptions::live()
+        };
         let synth = RealtimeSynth::new(model, sample_rate, norm, options).map_err(js_err)?;
         Ok(LiveSynth {
             synth,
@@ -277,6 +274,7 @@ impl Synthesizer {
                 RealtimeOptions {
                     smoothing,
                     voiced_min: crate::decoding::DEFAULT_VOICED_MIN,
+                    hangover_faces: crate::decoding::DEFAULT_HANGOVER_FACES,
                     soft_temperature: soft(soft_temperature),
                     ..RealtimeOptions::default()
                 },

@@ -161,7 +161,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--repo", default=os.getcwd())
     p.add_argument("--clip", default="s1_bbaf3s")
-    p.add_argument("--corpus", help="corpus folder (default ../corpus/corpora/grid_s1 beside the repo)")
+    p.add_argument("--corpus", help="corpus folder (default <repo>/corpora/grid_s1, where tools/import_grid/run.sh builds it)")
     p.add_argument("--binary", help="lipsync binary (default <repo>/target/release/lipsync)")
     p.add_argument("--model", help="model (default <repo>/models/default.lsm)")
     p.add_argument("--soft", help="pass --soft T to the CLI (0 = the paper's hard decision)")
@@ -169,7 +169,7 @@ def main():
     a = p.parse_args()
 
     repo = os.path.abspath(a.repo)
-    corpus = a.corpus or os.path.join(repo, "..", "corpus", "corpora", "grid_s1")
+    corpus = a.corpus or os.path.join(repo, "corpora", "grid_s1")
     binary = a.binary or os.path.join(repo, "target", "release", "lipsync")
     model = a.model or os.path.join(repo, "models", "default.lsm")
     wav = os.path.join(corpus, f"{a.clip}.wav")
