@@ -84,10 +84,13 @@ async function soak(ctx, engines, audio, seconds) {
   source.start();
   const heap = [];
   const started = performance.now();
-  while (performance.now() - started < seconds * 1000) {
+  const audioStarted = ctx.currentTime;
+  // The soak lasts `seconds` of the audio clock (headless Chromium's runs a few per cent slower
+  // than the wall clock), with a wall-clock cap so a stalled context cannot hang the bench.
+  while (ctx.currentTime - audioStarted < seconds && performance.now() - started < 1.5 * seconds * 1000) {
     await new Promise((r) => setTimeout(r, 5000));
     heap.push(performance.memory?.usedJSHeapSize ?? null);
-    log(`soak ${Math.round((performance.now() - started) / 1000)} s: ${reports.length} reports`);
+    log(`soak ${Math.round(ctx.currentTime - audioStarted)} s of audio: ${reports.length} reports`);
   }
   source.stop();
   node.disconnect();
