@@ -180,14 +180,6 @@ fn lags(trace: &[f32], bursts: &[Burst]) -> (f64, f64, usize) {
     (median(moves), median(onsets), responded)
 }
 
-/// The worklet's options with the paper's decoder timing (no early faces).
-fn live_options() -> RealtimeOptions {
-    RealtimeOptions {
-        early_faces: false,
-        ..RealtimeOptions::live()
-    }
-}
-
 fn workdir() -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("realtime_latency");
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -226,10 +218,13 @@ fn aah_bursts_open_the_mouth_quickly() {
         );
         (moved, onset)
     };
-    let paper = measure("worklet options, paper decoder", live_options());
+    let paper = measure(
+        "worklet options, paper decoder",
+        RealtimeOptions::recommended(),
+    );
     let low = measure(
         "worklet options, low latency (the worklet)",
-        live_options().low_latency(),
+        RealtimeOptions::live(),
     );
     // Early faces save the 20 ms delta lookahead on every face.
     assert!(

@@ -4,7 +4,7 @@ use super::process_path::{soft_shapes, Prev};
 use super::search::search_segment;
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::FaceShape;
-use crate::features::{self, FeatureError, FeatureFrame, GROUP_DIMS, GROUP_OFFSETS};
+use crate::features::{self, Analysis, FeatureError, FeatureFrame, GROUP_DIMS, GROUP_OFFSETS};
 use crate::model::Model;
 use crate::smoothing::{smooth_offline, SmoothingSettings};
 use thiserror::Error;
@@ -159,6 +159,30 @@ pub fn synthesize(
     synthesize_with_progress(model, samples, sample_rate, decode, smoothing, &mut |_| {})
 }
 
+/// The quantised symbols of an analysis, padded with its last frame to whole face frames.
+pub fn face_symbols(model: &Model, analysis: &Analysis) -> Vec<[u8; 5]> {
+    let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
+    let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
+    if let Some(&last) = symbols.last() {
+        symbols.resize(faces * FRAMES_PER_FACE, last);
+    }
+    symbols
+}
+
+/// Which of `faces` face frames the decoder treats as voiced under `decode`: the silence
+/// threshold (moved by `threshold_offset_db`), `voiced_min` of 4 frames, short gaps bridged.
+pub fn voiced_faces(analysis: &Analysis, faces: usize, decode: &DecodeSettings) -> Vec<bool> {
+    let mut voiced = if decode.threshold_offset_db == 0.0 {
+        face_voicing(&analysis.voiced, faces, decode.voiced_min)
+    } else {
+        let threshold = analysis.threshold + features::db_to_log_energy(decode.threshold_offset_db);
+        let frames: Vec<bool> = analysis.raw.iter().map(|f| f[0] >= threshold).collect();
+        face_voicing(&frames, faces, decode.voiced_min)
+    };
+    bridge_silent_gaps(&mut voiced, decode.bridge_faces);
+    voiced
+}
+
 /// [`synthesize`], calling `progress` with the fraction of frames decoded after each segment.
 pub fn synthesize_with_progress(
     model: &Model,
@@ -175,24 +199,8 @@ pub fn synthesize_with_progress(
             sample_rate,
         });
     }
-    let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
-    let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
-    let last = symbols[symbols.len() - 1];
-    symbols.resize(faces * FRAMES_PER_FACE, last);
-    let shifted;
-    let voiced = if decode.threshold_offset_db == 0.0 {
-        &analysis.voiced
-    } else {
-        let threshold = analysis.threshold + features::db_to_log_energy(decode.threshold_offset_db);
-        shifted = analysis
-            .raw
-            .iter()
-            .map(|f| f[0] >= threshold)
-            .collect::<Vec<bool>>();
-        &shifted
-    };
-    let mut voiced_faces = face_voicing(voiced, faces, decode.voiced_min);
-    bridge_silent_gaps(&mut voiced_faces, decode.bridge_faces);
+    let symbols = face_symbols(model, &analysis);
+    let voiced_faces = voiced_faces(&analysis, symbols.len() / FRAMES_PER_FACE, decode);
     let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces, progress);
     let unsmoothed: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
     let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();

@@ -63,18 +63,22 @@ impl Default for RealtimeOptions {
 }
 
 impl RealtimeOptions {
-    /// What the microphone demo runs (`LiveSynth`): soft output, the product's voicing
-    /// ([`DEFAULT_VOICED_MIN`](super::DEFAULT_VOICED_MIN),
-    /// [`DEFAULT_HANGOVER_FACES`](super::DEFAULT_HANGOVER_FACES)) and
-    /// [`low_latency`](Self::low_latency).
-    pub fn live() -> Self {
+    /// What the command line's `--realtime` and the file mode's `realtime` run: soft output and
+    /// the product's voicing ([`DEFAULT_VOICED_MIN`](super::DEFAULT_VOICED_MIN),
+    /// [`DEFAULT_HANGOVER_FACES`](super::DEFAULT_HANGOVER_FACES)) with the paper's decoder timing.
+    pub fn recommended() -> Self {
         Self {
             voiced_min: super::DEFAULT_VOICED_MIN,
             hangover_faces: super::DEFAULT_HANGOVER_FACES,
             soft_temperature: Some(super::DEFAULT_SOFT_TEMPERATURE),
             ..Self::default()
         }
-        .low_latency()
+    }
+
+    /// What the microphone demo runs (`LiveSynth`): [`recommended`](Self::recommended) with
+    /// [`low_latency`](Self::low_latency).
+    pub fn live() -> Self {
+        Self::recommended().low_latency()
     }
 
     /// The live path's low-latency settings (the worklet's): [`early_faces`](Self::early_faces)

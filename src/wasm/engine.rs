@@ -273,10 +273,8 @@ impl Synthesizer {
                 realtime::adaptive(),
                 RealtimeOptions {
                     smoothing,
-                    voiced_min: crate::decoding::DEFAULT_VOICED_MIN,
-                    hangover_faces: crate::decoding::DEFAULT_HANGOVER_FACES,
                     soft_temperature: soft(soft_temperature),
-                    ..RealtimeOptions::default()
+                    ..RealtimeOptions::recommended()
                 },
             )
             .map_err(js_err)?
