@@ -12,21 +12,22 @@ fn main() {
 }
 
 #[cfg(not(target_arch = "wasm32"))]
+#[path = "common/quanta.rs"]
+mod quanta;
+
+#[cfg(not(target_arch = "wasm32"))]
 mod native {
     use std::hint::black_box;
     use std::time::{Duration, Instant};
 
+    use super::quanta::stream_in_quanta;
     use criterion::{BenchmarkId, Criterion, Throughput};
     use lipsync_hmm::features::synthetic::speech_like;
-    use lipsync_hmm::features::{
-        analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
-    };
+    use lipsync_hmm::features::{analyse, FrontEndConfig, Normalisation, StreamingFrontEnd};
 
     const RATES: [u32; 5] = [16_000, 22_050, 44_100, 48_000, 96_000];
     const TABLE_SECONDS: f32 = 10.0;
     const RUNS: usize = 5;
-    /// The AudioWorklet's render quantum.
-    const QUANTUM: usize = 128;
 
     fn fixed() -> Normalisation {
         Normalisation::Fixed {
@@ -37,19 +38,6 @@ mod native {
 
     fn run_batch(samples: &[f32], rate: u32, cfg: &FrontEndConfig) -> usize {
         analyse(samples, rate, cfg).map_or(0, |a| a.features.len())
-    }
-
-    fn run_streaming(front: &mut StreamingFrontEnd, samples: &[f32]) -> usize {
-        let mut frames = 0;
-        let mut sink = |f: &StreamFrame| {
-            frames += 1;
-            black_box(f);
-        };
-        for block in samples.chunks(QUANTUM) {
-            front.push(block, &mut sink);
-        }
-        front.finish(&mut sink);
-        frames
     }
 
     fn best_of(mut f: impl FnMut() -> usize) -> Duration {
@@ -75,7 +63,7 @@ mod native {
                 println!("| {rate} | front end rejected the rate |");
                 continue;
             };
-            let streaming = best_of(|| run_streaming(&mut front, &samples));
+            let streaming = best_of(|| stream_in_quanta(&mut front, &samples));
             let per_second = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(TABLE_SECONDS);
             let fft = lipsync_hmm::features::FrameAnalyser::new(rate, cfg).fft_len();
             println!(
@@ -109,7 +97,7 @@ mod native {
                 group.bench_with_input(
                     BenchmarkId::new("streaming_128", rate),
                     &samples,
-                    |b, s| b.iter(|| run_streaming(&mut front, s)),
+                    |b, s| b.iter(|| stream_in_quanta(&mut front, s)),
                 );
             }
         }

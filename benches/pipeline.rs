@@ -12,25 +12,26 @@
 //! - `BENCH_STAGES=frontend`: measure the front end only (with the model's front-end
 //!   configuration when there is a model); `npm run bench -- --only frontend` uses this.
 
+#[path = "common/quanta.rs"]
+mod quanta;
+
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use lipsync_hmm::audio::{decode_file, Audio};
-use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_voicing};
+use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_symbols, voiced_faces};
 use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{
-    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, DEFAULT_SOFT_TEMPERATURE,
-    FRAMES_PER_FACE,
+    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, FRAMES_PER_FACE,
 };
 use lipsync_hmm::features::synthetic::speech_like;
-use lipsync_hmm::features::{analyse, StreamFrame, StreamingFrontEnd};
+use lipsync_hmm::features::{analyse, StreamingFrontEnd};
 use lipsync_hmm::model::{from_bytes, Model};
 use lipsync_hmm::smoothing::SmoothingSettings;
+use quanta::{stream_in_quanta, QUANTUM};
 
-/// The AudioWorklet's render quantum.
-const QUANTUM: usize = 128;
 const RUNS: usize = 5;
 
 struct Input {
@@ -138,19 +139,6 @@ struct Row {
     extra: Vec<(&'static str, f64)>,
 }
 
-fn streaming_frames(front: &mut StreamingFrontEnd, samples: &[f32]) -> usize {
-    let mut frames = 0;
-    let mut sink = |f: &StreamFrame| {
-        frames += 1;
-        black_box(f);
-    };
-    for block in samples.chunks(QUANTUM) {
-        front.push(block, &mut sink);
-    }
-    front.finish(&mut sink);
-    frames
-}
-
 /// Per-face cost of the live path: the time of the quanta between two faces, over the whole
 /// recording, as (mean, p99, max) in microseconds.
 fn realtime_face_costs(
@@ -209,11 +197,8 @@ fn offline_breakdown(
             .map(|f| encode(model, f)[0] as usize)
             .sum()
     });
-    let mut symbols: Vec<[u8; 5]> = analysis.features.iter().map(|f| encode(model, f)).collect();
-    let faces = symbols.len().div_ceil(FRAMES_PER_FACE);
-    let last = symbols.last().copied().unwrap_or([0; 5]);
-    symbols.resize(faces * FRAMES_PER_FACE, last);
-    let voiced = face_voicing(&analysis.voiced, faces, decode.voiced_min);
+    let symbols = face_symbols(model, &analysis);
+    let voiced = voiced_faces(&analysis, symbols.len() / FRAMES_PER_FACE, decode);
     let search = best_of(clock, || {
         decode_symbols(model, decode, &symbols, &voiced, &mut |_| {}).len()
     });
@@ -250,7 +235,7 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
         extra: vec![],
     });
     if let Ok(mut front) = StreamingFrontEnd::new(rate, &cfg, realtime::adaptive()) {
-        let streaming = best_of(clock, || streaming_frames(&mut front, samples));
+        let streaming = best_of(clock, || stream_in_quanta(&mut front, samples));
         rows.push(Row {
             key: "frontend_streaming",
             label: "front end, streaming (128-sample quanta)",
@@ -265,17 +250,16 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
         return rows;
     }
     let smoothing = SmoothingSettings::default();
-    // The paper's hard output (the CLI's default), and the worklet's configuration: soft output
-    // at the default temperature with the low-latency options (`wasm::engine::LiveSynth`).
+    // The paper's real-time decoder (hard output), and the worklet's configuration
+    // (`RealtimeOptions::live()`, what `wasm::engine::LiveSynth` runs).
     let paper = RealtimeOptions {
         smoothing: smoothing.clone(),
         ..RealtimeOptions::default()
     };
     let live = RealtimeOptions {
-        soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
-        ..paper.clone()
-    }
-    .low_latency();
+        smoothing: smoothing.clone(),
+        ..RealtimeOptions::live()
+    };
     for (key, label, options) in [
         (
             "realtime_step",

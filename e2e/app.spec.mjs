@@ -6,6 +6,7 @@ import { copyFileSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
+import { mouthPixels } from './support/mouth.mjs';
 
 function watchConsole(page) {
   const problems = [];
@@ -26,33 +27,11 @@ async function openWav(page) {
   await expect(page.locator('#status')).toHaveText(/Playing speech\.wav/, { timeout: 30_000 });
 }
 
-/** Fraction of the mouth region of the face canvas showing the open mouth's interior. */
+/** The mouth on the canvas now: interior and opening (interior + teeth) as fractions of the
+ * mouth region, and the lip height of the shape drawn. */
 async function mouthSignature(page) {
-  return page.evaluate(async () => {
-    const { faceLayout } = await import('/face.js');
-    const canvas = document.getElementById('stage');
-    const { cx, cy, scale } = faceLayout(canvas.width, canvas.height);
-    const copy = document.createElement('canvas');
-    copy.width = canvas.width;
-    copy.height = canvas.height;
-    const ctx = copy.getContext('2d');
-    ctx.drawImage(canvas, 0, 0);
-    const w = Math.round(0.9 * scale);
-    const h = Math.round(0.6 * scale);
-    const { data } = ctx.getImageData(Math.round(cx - 0.45 * scale), Math.round(cy + 0.5 * scale), w, h);
-    // Pixels of the mouth interior and of the teeth (face.js COLOURS.mouth #3a0f16, teeth #f3efe6):
-    // a small opening shows teeth rather than interior, so the two together measure the opening.
-    const near = (i, [r, g, b]) => Math.abs(data[i] - r) + Math.abs(data[i + 1] - g) + Math.abs(data[i + 2] - b) < 30;
-    let interior = 0;
-    let teeth = 0;
-    for (let i = 0; i < data.length; i += 4) {
-      if (near(i, [0x3a, 0x0f, 0x16])) interior++;
-      if (near(i, [0xf3, 0xef, 0xe6])) teeth++;
-    }
-    // The lip height of the shape on the canvas now (points 62 and 66 are entries 14 and 18).
-    const shown = window.lipsync.shownShape();
-    return { interior: interior / (w * h), opening: (interior + teeth) / (w * h), lipHeight: shown[37] - shown[29] };
-  });
+  const { interior, teeth, area, lipHeight } = await mouthPixels(page);
+  return { interior: interior / area, opening: (interior + teeth) / area, lipHeight };
 }
 
 function pearson(xs, ys) {

@@ -1,49 +1,29 @@
 // The face renderer (web/face.js) and the page layout around it.
 import { expect, test } from '@playwright/test';
+import { mouthPixels } from './support/mouth.mjs';
 
 async function openPage(page) {
   await page.goto('/');
   await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 15_000 });
 }
 
-/** Counts mouth-interior and teeth pixels below the nose of the page's face canvas. */
-async function mouthPixels(page, openBy) {
-  return page.evaluate(async (amount) => {
-    const { faceLayout } = await import('/face.js');
+/** Mouth-interior and teeth pixels of the face canvas showing the neutral shape opened by `openBy`. */
+async function mouthPixelsOpenedBy(page, openBy) {
+  await page.evaluate(async (amount) => {
     const { NEUTRAL_SHAPE, openMouth } = await import('/face-shapes.js');
     window.lipsync.setShape(amount > 0 ? openMouth(NEUTRAL_SHAPE, amount) : NEUTRAL_SHAPE);
     // Two displayed frames: the next one draws the new shape.
     await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
-    const canvas = document.getElementById('stage');
-    const { width, height } = canvas;
-    const { cx, cy, scale } = faceLayout(width, height);
-    const copy = document.createElement('canvas');
-    copy.width = width;
-    copy.height = height;
-    const ctx = copy.getContext('2d');
-    ctx.drawImage(canvas, 0, 0);
-    // The mouth region: below the nose, above the neck, between the jaw lines.
-    const x0 = Math.round(cx - 0.45 * scale);
-    const y0 = Math.round(cy + 0.5 * scale);
-    const w = Math.round(0.9 * scale);
-    const h = Math.round(0.6 * scale);
-    const { data } = ctx.getImageData(x0, y0, w, h);
-    const near = (i, [r, g, b]) => Math.abs(data[i] - r) + Math.abs(data[i + 1] - g) + Math.abs(data[i + 2] - b) < 30;
-    let interior = 0;
-    let teeth = 0;
-    for (let i = 0; i < data.length; i += 4) {
-      if (near(i, [0x3a, 0x0f, 0x16])) interior++;
-      if (near(i, [0xf3, 0xef, 0xe6])) teeth++;
-    }
-    return { interior, teeth, area: w * h };
   }, openBy);
+  const { interior, teeth, area } = await mouthPixels(page);
+  return { interior, teeth, area };
 }
 
 test('an open mouth shows a dark interior and teeth, a closed one does not', async ({ page }) => {
   await openPage(page);
-  const closed = await mouthPixels(page, 0);
-  const open = await mouthPixels(page, 0.25);
-  const slightly = await mouthPixels(page, 0.06);
+  const closed = await mouthPixelsOpenedBy(page, 0);
+  const open = await mouthPixelsOpenedBy(page, 0.25);
+  const slightly = await mouthPixelsOpenedBy(page, 0.06);
   console.log(`mouth pixels: closed ${JSON.stringify(closed)}, slightly ${JSON.stringify(slightly)}, open ${JSON.stringify(open)}`);
   expect(open.interior).toBeGreaterThan(open.area * 0.03);
   expect(open.teeth).toBeGreaterThan(open.area * 0.005);

@@ -8,6 +8,9 @@
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::{FEATURE_DIMS, RAW_DIMS};
 use lipsync_hmm::wasm::features::FeatureExtractor;
+#[path = "common/fixture_bits.rs"]
+mod fixture_bits;
+
 use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
 
 wasm_bindgen_test_configure!(run_in_browser);
@@ -20,28 +23,9 @@ const FRAMES: usize = 100;
 /// Time constant of the fingerprint's adaptive streaming normalisation.
 const ADAPTIVE_SECONDS: f32 = 0.5;
 
-fn fixture_values() -> Vec<f32> {
-    FIXTURE
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect()
-}
-
-fn assert_same_bits(what: &str, native: &[f32], wasm: &[f32]) {
-    assert_eq!(native.len(), wasm.len(), "{what}: length");
-    for (i, (n, w)) in native.iter().zip(wasm).enumerate() {
-        assert!(
-            n.to_bits() == w.to_bits(),
-            "{what}: value {i} (frame {}, dim {}) differs: native {n:e}, wasm {w:e}",
-            i / FEATURE_DIMS,
-            i % FEATURE_DIMS
-        );
-    }
-}
-
 #[wasm_bindgen_test]
 fn exported_batch_and_streaming_features_equal_the_native_front_end() {
-    let fixture = fixture_values();
+    let fixture = fixture_bits::fixture_values(FIXTURE);
     // Per rate: threshold, means, raw frames, batch features, streaming features.
     let per_case = 1 + RAW_DIMS + FRAMES * (RAW_DIMS + 2 * FEATURE_DIMS);
     assert_eq!(fixture.len(), CASES.len() * per_case, "fixture length");
@@ -54,13 +38,13 @@ fn exported_batch_and_streaming_features_equal_the_native_front_end() {
         let mut ex = FeatureExtractor::new(rate, None, Some(ADAPTIVE_SECONDS)).expect("extractor");
         ex.set_samples(&speech_like(rate, 1.0, seed));
         assert_eq!(ex.batch().expect("batch"), FRAMES);
-        assert_same_bits(
+        fixture_bits::assert_same_bits(
             &format!("batch at {rate} Hz"),
             native_batch,
             &ex.batch_features().expect("batch"),
         );
         assert_eq!(ex.streaming(128).expect("streaming"), FRAMES);
-        assert_same_bits(
+        fixture_bits::assert_same_bits(
             &format!("streaming at {rate} Hz"),
             native_stream,
             &ex.streaming_features(128).expect("streaming"),

@@ -7,6 +7,9 @@ use lipsync_hmm::features::synthetic::fingerprint;
 use lipsync_hmm::features::{
     analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
 };
+#[path = "common/fixture_bits.rs"]
+mod fixture_bits;
+
 use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
 
 wasm_bindgen_test_configure!(run_in_browser);
@@ -15,15 +18,11 @@ const FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint.bin");
 
 #[wasm_bindgen_test]
 fn wasm_features_equal_the_native_fixture_bit_for_bit() {
-    let values = fingerprint();
-    assert_eq!(FIXTURE.len(), 4 * values.len(), "fixture length");
-    for (i, (stored, v)) in FIXTURE.chunks_exact(4).zip(&values).enumerate() {
-        let stored = f32::from_le_bytes([stored[0], stored[1], stored[2], stored[3]]);
-        assert!(
-            stored.to_bits() == v.to_bits(),
-            "value {i} differs: native {stored:e}, wasm {v:e}"
-        );
-    }
+    fixture_bits::assert_same_bits(
+        "fingerprint",
+        &fixture_bits::fixture_values(FIXTURE),
+        &fingerprint(),
+    );
 }
 
 #[wasm_bindgen_test]
