@@ -4,7 +4,7 @@
 //! The modules follow the pipeline, in order:
 //! audio in ([`audio`]) -> acoustic features ([`features`]) -> vector quantisation ([`quantise`])
 //! -> discrete HMMs ([`hmm`]) -> training from a corpus ([`corpus`], [`training`]) -> decoding,
-//! real-time and offline ([`decoding`]) -> smoothing ([`smoothing`]) -> face shapes ([`face`]),
+//! real-time and offline ([`decoding`]) -> smoothing ([`smoothing`]) -> refinement from context ([`refine`], beyond the paper) -> face shapes ([`face`]),
 //! stored in the model file ([`model`]); results are written by [`output`] and scored by
 //! [`eval`]. The bindings sit on top: the command line ([`cli`], native only) and the
 //! WebAssembly adapter ([`wasm`]).
@@ -19,6 +19,7 @@ pub mod hmm;
 pub mod model;
 pub mod output;
 pub mod quantise;
+pub mod refine;
 pub mod smoothing;
 pub mod training;
 pub mod wasm;

@@ -13,23 +13,30 @@ use lipsync_hmm::model::from_bytes;
 #[test]
 fn realtime_synthesis_allocates_nothing_per_quantum() {
     let model = from_bytes(include_bytes!("../models/default.lsm")).expect("default model");
+    assert!(
+        model.refiners.realtime.is_some(),
+        "the default model has a real-time refiner"
+    );
     let rate = 48_000;
     let samples = speech_like(rate, 3.0, 3);
     for norm in [
         realtime::adaptive(),
         Normalisation::Calibrate { seconds: 1.0 },
     ] {
-        for (soft, fast) in [
-            (None, false),
-            (Some(0.3), false),
-            (None, true),
-            (Some(0.3), true),
+        for (soft, fast, refine) in [
+            (None, false, false),
+            (Some(0.3), false, false),
+            (None, true, false),
+            (Some(0.3), true, false),
+            (Some(0.3), true, true),
         ] {
-            // `fast`: the worklet's early faces plus onsets at any sequence position.
+            // `fast`: the worklet's early faces plus onsets at any sequence position;
+            // `refine`: the model's real-time refiner, as the microphone demo runs it.
             let options = RealtimeOptions {
                 soft_temperature: soft,
                 onset_any_position: fast,
                 early_faces: fast,
+                refine,
                 ..RealtimeOptions::default()
             };
             let mut synth =
@@ -47,7 +54,7 @@ fn realtime_synthesis_allocates_nothing_per_quantum() {
             });
             assert_eq!(
                 n, 0,
-                "{n} allocations ({norm:?}, soft {soft:?}, fast {fast})"
+                "{n} allocations ({norm:?}, soft {soft:?}, fast {fast}, refine {refine})"
             );
             assert!(faces >= 70, "only {faces} faces from 3 s");
             assert_eq!(last as usize + 1, faces);

@@ -4,13 +4,15 @@
 
 use lipsync_hmm::corpus::{load_all, open_corpus, Split};
 use lipsync_hmm::decoding::{
-    run_realtime, synthesize, DecodeSettings, RealtimeOptions, SearchKind, Source,
+    run_realtime, run_realtime_with_features, synthesize, DecodeSettings, RealtimeOptions,
+    SearchKind, Source,
 };
 use lipsync_hmm::face::{FaceShape, SHAPE_POINT_IDS};
 use lipsync_hmm::features::Normalisation;
 use lipsync_hmm::model::{from_bytes, to_bytes, Model, ModelError, FORMAT_VERSION};
+use lipsync_hmm::refine::{refine_shapes, RefineContext};
 use lipsync_hmm::smoothing::SmoothingSettings;
-use lipsync_hmm::training::{train, SilentProgress, TrainSettings};
+use lipsync_hmm::training::{train, RefineSettings, SilentProgress, TrainSettings};
 use std::f32::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -366,4 +368,150 @@ fn realtime_gives_25_faces_per_second_whatever_the_block_size() {
         calibrated[..20].iter().all(|x| x.source == Source::Silence),
         "calibration period shows the closed mouth"
     );
+}
+
+fn refined_model() -> &'static Model {
+    static M: OnceLock<Model> = OnceLock::new();
+    M.get_or_init(|| {
+        let f = fixture();
+        let corpus = open_corpus(&f.dir).unwrap();
+        let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
+        let context = |future: u8| RefineContext {
+            features_past: 4,
+            features_future: future,
+            decoded_past: 2,
+            decoded_future: future.min(2),
+        };
+        let refine = RefineSettings {
+            offline: context(4),
+            realtime: context(0),
+            components: 8,
+            lambda: 10.0,
+        };
+        let settings = TrainSettings {
+            refine: Some(refine),
+            ..settings()
+        };
+        train(&clips, "synthetic", &settings, &SilentProgress)
+            .unwrap()
+            .0
+    })
+}
+
+fn rmse(a: &[FaceShape], b: &[FaceShape]) -> f64 {
+    let n = a.len().min(b.len()).max(1);
+    let sq: f64 = a.iter().zip(b).map(|(x, y)| x.distance_sq(y) as f64).sum();
+    (sq / n as f64).sqrt()
+}
+
+#[test]
+fn refiners_bring_the_faces_closer_to_the_truth_and_round_trip() {
+    let model = refined_model();
+    assert!(model.refiners.offline.is_some() && model.refiners.realtime.is_some());
+    // The refiners change nothing else: the HMM part equals the paper-settings model.
+    let plain = &fixture().model;
+    assert_eq!(model.units, plain.units);
+    assert_eq!(model.sequences, plain.sequences);
+    assert_eq!(
+        from_bytes(&to_bytes(model, true).unwrap())
+            .unwrap()
+            .refiners,
+        model.refiners
+    );
+    let (samples, truth) = test_clip();
+    let run = |refine: bool| {
+        let decode = DecodeSettings {
+            refine,
+            ..DecodeSettings::recommended()
+        };
+        let t = synthesize(
+            model,
+            &samples,
+            RATE,
+            &decode,
+            &SmoothingSettings::default(),
+        )
+        .unwrap();
+        t.frames.iter().map(|f| f.shape).collect::<Vec<_>>()
+    };
+    let (before, after) = (run(false), run(true));
+    assert_eq!(before.len(), truth.len());
+    let (e0, e1) = (rmse(&before, &truth), rmse(&after, &truth));
+    assert!(e1 < e0, "landmark RMSE {e0:.4} unrefined, {e1:.4} refined");
+    let heights = |s: &[FaceShape]| s.iter().map(|x| x.lip_height() as f64).collect::<Vec<_>>();
+    let r = lipsync_hmm::eval::pearson(&heights(&after), &heights(&truth));
+    assert!(r > 0.7, "refined lip-height r = {r}");
+}
+
+#[test]
+fn the_streaming_refiner_equals_the_refiner_over_the_whole_track() {
+    let model = refined_model();
+    let (samples, _) = test_clip();
+    let norm = Normalisation::Calibrate { seconds: 1.0 };
+    let options = |refine: bool| RealtimeOptions {
+        refine,
+        ..RealtimeOptions::live()
+    };
+    let plain =
+        run_realtime_with_features(model, &samples, RATE, norm.clone(), options(false)).unwrap();
+    let live = run_realtime(model, &samples, RATE, norm, options(true)).unwrap();
+    let shapes: Vec<FaceShape> = plain.iter().map(|(f, _)| f.shape).collect();
+    let features: Vec<_> = plain.iter().map(|(_, x)| *x).collect();
+    let sources: Vec<Source> = plain.iter().map(|(f, _)| f.source).collect();
+    let batch = refine_shapes(
+        model.refiners.realtime.as_ref().unwrap(),
+        &features,
+        &shapes,
+        &sources,
+    );
+    assert_eq!(live.len(), batch.len());
+    for (j, (a, b)) in live.iter().zip(&batch).enumerate() {
+        assert_eq!(a.shape, *b, "face {j}");
+        assert_eq!(
+            a.source, plain[j].0.source,
+            "face {j}: the refiner keeps the source"
+        );
+    }
+    assert!(live
+        .iter()
+        .zip(&plain)
+        .any(|(a, (b, _))| a.shape != b.shape));
+}
+
+#[test]
+fn version_1_model_files_still_load() {
+    let f = fixture();
+    assert_eq!(f.model.refiners, Default::default());
+    // A version-1 file is a version-2 one without the refiners (two zero bytes at the end).
+    let b = &f.bytes;
+    let len = u32::from_le_bytes([b[6], b[7], b[8], b[9]]) as usize;
+    let payload = &b[10..10 + len - 2];
+    assert_eq!(&b[10 + len - 2..10 + len], &[0, 0]);
+    let mut v1 = Vec::new();
+    v1.extend_from_slice(&b[..4]);
+    v1.extend_from_slice(&1u16.to_le_bytes());
+    v1.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    v1.extend_from_slice(payload);
+    v1.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    assert_eq!(from_bytes(&v1).unwrap(), from_bytes(b).unwrap());
+}
+
+#[test]
+fn a_refiner_of_the_wrong_size_is_refused() {
+    let mut model = refined_model().clone();
+    if let Some(r) = &mut model.refiners.offline {
+        r.weights.pop();
+    }
+    let err = to_bytes(&model, true).unwrap_err();
+    assert!(matches!(err, ModelError::Inconsistent(_)), "{err}");
+    assert!(err.to_string().contains("refiner weights"), "{err}");
+    let mut model = refined_model().clone();
+    if let (Some(r), Some(o)) = (
+        &mut model.refiners.realtime,
+        refined_model().refiners.offline.clone(),
+    ) {
+        *r = o;
+    }
+    let err = to_bytes(&model, true).unwrap_err();
+    assert!(err.to_string().contains("future"), "{err}");
 }

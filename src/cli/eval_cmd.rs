@@ -32,6 +32,9 @@ pub struct EvalArgs {
     /// Real time: silent faces after voice still decoded as voice (0 = paper).
     #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES)]
     hangover: usize,
+    /// Do not correct the faces with the model's refiners.
+    #[arg(long)]
+    no_refine: bool,
     /// Skip the baselines.
     #[arg(long)]
     no_baselines: bool,
@@ -94,6 +97,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         voiced_min: args.voiced_min,
         bridge_faces: args.bridge,
         threshold_offset_db: args.threshold_offset,
+        refine: !args.no_refine,
         ..EvalSettings::default()
     };
     let mut settings = settings;

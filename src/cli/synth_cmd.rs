@@ -66,6 +66,9 @@ pub struct SynthArgs {
     /// Turn smoothing off.
     #[arg(long)]
     no_smooth: bool,
+    /// Do not correct the faces with the model's refiner (the paper has none).
+    #[arg(long)]
+    no_refine: bool,
     /// Output file; the format follows the extension unless --format is given.
     #[arg(long)]
     out: PathBuf,
@@ -99,6 +102,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
                 voiced_min: args.voiced_min,
                 hangover_faces: args.hangover,
                 soft_temperature: soft(args.soft),
+                refine: !args.no_refine,
                 ..RealtimeOptions::default()
             };
             if args.low_latency {
@@ -118,6 +122,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             voiced_min: args.voiced_min,
             bridge_faces: args.bridge,
             soft_temperature: soft(args.soft),
+            refine: !args.no_refine,
             ..DecodeSettings::default()
         };
         let track = synthesize(

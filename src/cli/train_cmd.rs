@@ -51,6 +51,9 @@ pub struct TrainArgs {
     /// above the silence threshold (default 2).
     #[arg(long)]
     voiced_min: Option<usize>,
+    /// Do not fit the refiners (the paper's model has none).
+    #[arg(long)]
+    no_refine: bool,
     /// Store exact f32 emission tables instead of 8-bit levels.
     #[arg(long)]
     exact_tables: bool,
@@ -106,6 +109,11 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
     set!(max_windows, max_windows);
     set!(seed, seed);
     set!(voiced_min, voiced_min);
+    if args.no_refine {
+        s.refine = None;
+    } else if s.refine.is_none() {
+        s.refine = Some(crate::training::RefineSettings::default());
+    }
     Ok(s)
 }
 

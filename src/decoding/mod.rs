@@ -15,7 +15,9 @@ use serde::{Deserialize, Serialize};
 
 pub use offline::{synthesize, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
-pub use realtime::{run_realtime, RealtimeDecoder, RealtimeOptions, RealtimeSynth};
+pub use realtime::{
+    run_realtime, run_realtime_with_features, RealtimeDecoder, RealtimeOptions, RealtimeSynth,
+};
 
 /// Which model produced a face frame (the symbols of the paper's Figure 3B).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -104,6 +106,9 @@ pub struct DecodeSettings {
     /// Beyond the paper: output the posterior-weighted mean shape of a line's candidates with
     /// this temperature (nats per acoustic frame) instead of the winner's shape. `None` = paper.
     pub soft_temperature: Option<f32>,
+    /// Beyond the paper: correct the smoothed faces with the model's offline refiner
+    /// (`crate::refine`), when it has one; `false` = the paper.
+    pub refine: bool,
 }
 
 impl Default for DecodeSettings {
@@ -118,6 +123,7 @@ impl Default for DecodeSettings {
             bridge_faces: 0,
             threshold_offset_db: 0.0,
             soft_temperature: None,
+            refine: false,
         }
     }
 }
@@ -143,6 +149,7 @@ impl DecodeSettings {
             voiced_min: DEFAULT_VOICED_MIN,
             bridge_faces: DEFAULT_BRIDGE_FACES,
             soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
+            refine: true,
             ..Self::default()
         }
     }

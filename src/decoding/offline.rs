@@ -213,6 +213,10 @@ pub fn synthesize_with_progress(
     for (f, s) in frames.iter_mut().zip(smoothed) {
         f.shape = s;
     }
+    if let (true, Some(refiner)) = (decode.refine, &model.refiners.offline) {
+        let features = crate::refine::face_features(&analysis.features, frames.len());
+        crate::refine::refine_frames(refiner, &features, &mut frames);
+    }
     Ok(Track {
         frames,
         unsmoothed,

@@ -6,8 +6,9 @@ use super::process_path::{
     window_best_scored, LineChoice, Prev, WindowScores,
 };
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
-use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd};
+use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd, FEATURE_DIMS};
 use crate::model::Model;
+use crate::refine::{FaceFeatures, StreamingRefiner};
 use crate::smoothing::{RealtimeSmoother, SmoothingSettings};
 
 /// Time constant of the adaptive normalisation used when no calibration is given, in seconds.
@@ -45,6 +46,9 @@ pub struct RealtimeOptions {
     /// ([`DecodeSettings::bridge_faces`]): stop closures and weak consonants inside words do not
     /// snap the mouth shut, at the cost of closing this much later after speech. 0 = paper.
     pub hangover_faces: usize,
+    /// Beyond the paper: correct each smoothed face with the model's real-time refiner
+    /// (`crate::refine`, past context only), when it has one. `false` = paper.
+    pub refine: bool,
 }
 
 impl Default for RealtimeOptions {
@@ -58,6 +62,7 @@ impl Default for RealtimeOptions {
             onset_any_position: false,
             early_faces: false,
             hangover_faces: 0,
+            refine: false,
         }
     }
 }
@@ -71,6 +76,7 @@ impl RealtimeOptions {
             voiced_min: super::DEFAULT_VOICED_MIN,
             hangover_faces: super::DEFAULT_HANGOVER_FACES,
             soft_temperature: Some(super::DEFAULT_SOFT_TEMPERATURE),
+            refine: true,
             ..Self::default()
         }
     }
@@ -110,6 +116,11 @@ pub struct RealtimeDecoder {
     hangover_faces: usize,
     /// Silent faces still decoded as voice before the mouth closes.
     hangover_left: usize,
+    /// Sum of the current face's feature frames, for the refiner.
+    face_sum: FaceFeatures,
+    /// Mean features of the last face returned.
+    last_features: FaceFeatures,
+    refiner: Option<StreamingRefiner>,
 }
 
 impl RealtimeDecoder {
@@ -137,7 +148,20 @@ impl RealtimeDecoder {
             onset_any_position: options.onset_any_position,
             hangover_faces: options.hangover_faces,
             hangover_left: 0,
+            face_sum: [0.0; FEATURE_DIMS],
+            last_features: [0.0; FEATURE_DIMS],
+            refiner: model
+                .refiners
+                .realtime
+                .clone()
+                .filter(|_| options.refine)
+                .and_then(StreamingRefiner::new),
         }
+    }
+
+    /// Mean normalised features of the last face returned (what the refiner read).
+    pub fn last_face_features(&self) -> &FaceFeatures {
+        &self.last_features
     }
 
     /// Starts over (no previous line, no partial frame).
@@ -148,12 +172,19 @@ impl RealtimeDecoder {
         self.first_voiced = FRAMES_PER_FACE;
         self.next_index = 0;
         self.hangover_left = 0;
+        self.face_sum = [0.0; FEATURE_DIMS];
         self.smoother.reset();
+        if let Some(r) = &mut self.refiner {
+            r.reset();
+        }
     }
 
     /// Feeds one 10 ms feature frame; every fourth returns a face.
     pub fn push(&mut self, model: &Model, frame: &StreamFrame) -> Option<FaceFrame> {
         self.window[self.filled] = encode(model, &frame.features);
+        for (s, v) in self.face_sum.iter_mut().zip(frame.features.iter()) {
+            *s += v;
+        }
         self.filled += 1;
         if frame.voiced && !frame.calibrating {
             self.voiced += 1;
@@ -244,9 +275,15 @@ impl RealtimeDecoder {
         };
         let index = self.next_index;
         self.next_index += 1;
+        let mut shape = self.smoother.push(shape, source);
+        self.last_features = self.face_sum.map(|s| s / FRAMES_PER_FACE as f32);
+        self.face_sum = [0.0; FEATURE_DIMS];
+        if let Some(r) = &mut self.refiner {
+            r.push(&self.last_features, source, &mut shape);
+        }
         Some(FaceFrame {
             index,
-            shape: self.smoother.push(shape, source),
+            shape,
             source,
             log_prob,
         })
@@ -295,11 +332,20 @@ impl RealtimeSynth {
 
     /// Pushes samples; `sink` receives every completed face.
     pub fn push(&mut self, samples: &[f32], sink: &mut impl FnMut(&FaceFrame)) {
+        self.push_with_features(samples, &mut |face, _| sink(face));
+    }
+
+    /// [`push`](Self::push), `sink` also receiving the face's mean features.
+    pub fn push_with_features(
+        &mut self,
+        samples: &[f32],
+        sink: &mut impl FnMut(&FaceFrame, &FaceFeatures),
+    ) {
         let model = &self.model;
         let decoder = &mut self.decoder;
         self.frontend.push(samples, &mut |frame: &StreamFrame| {
             if let Some(face) = decoder.push(model, frame) {
-                sink(&face);
+                sink(&face, decoder.last_face_features());
             }
         });
     }
@@ -320,18 +366,34 @@ pub fn run_realtime(
     normalisation: Normalisation,
     options: RealtimeOptions,
 ) -> Result<Vec<FaceFrame>, FeatureError> {
+    run_realtime_with_features(model, samples, sample_rate, normalisation, options)
+        .map(|faces| faces.into_iter().map(|(f, _)| f).collect())
+}
+
+/// [`run_realtime`], each face with the mean features the decoder read for it (to fit the
+/// real-time refiner on exactly what it will see).
+pub fn run_realtime_with_features(
+    model: &Model,
+    samples: &[f32],
+    sample_rate: u32,
+    normalisation: Normalisation,
+    options: RealtimeOptions,
+) -> Result<Vec<(FaceFrame, FaceFeatures)>, FeatureError> {
     let mut synth = RealtimeSynth::new(model.clone(), sample_rate, normalisation, options)?;
     let faces = (samples.len() as u64 * crate::face::FACE_FPS as u64)
         .div_ceil(sample_rate.max(1) as u64) as usize;
     let mut frames = Vec::with_capacity(faces + 4);
+    let mut keep = |f: &FaceFrame, x: &FaceFeatures| frames.push((*f, *x));
     for block in samples.chunks(128) {
-        synth.push(block, &mut |f: &FaceFrame| frames.push(*f));
+        synth.push_with_features(block, &mut keep);
     }
     // Trailing silence flushes the front end's lookahead so the last faces come out.
     let flush = vec![0.0f32; 128];
     let mut guard = 0;
     while frames.len() < faces && guard < 64 {
-        synth.push(&flush, &mut |f: &FaceFrame| frames.push(*f));
+        synth.push_with_features(&flush, &mut |f: &FaceFrame, x: &FaceFeatures| {
+            frames.push((*f, *x))
+        });
         guard += 1;
     }
     frames.truncate(faces);

@@ -88,6 +88,8 @@ pub struct EvalSettings {
     pub realtime_low_latency: bool,
     /// Real time: silent faces after voice still decoded as voice.
     pub realtime_hangover_faces: usize,
+    /// Correct the faces with the model's refiners, when it has them.
+    pub refine: bool,
 }
 
 impl Default for EvalSettings {
@@ -105,6 +107,7 @@ impl Default for EvalSettings {
             soft_temperature: None,
             realtime_low_latency: false,
             realtime_hangover_faces: 0,
+            refine: false,
         }
     }
 }
@@ -185,6 +188,7 @@ pub fn evaluate(
             bridge_faces: settings.bridge_faces,
             threshold_offset_db: settings.threshold_offset_db,
             soft_temperature: settings.soft_temperature,
+            refine: settings.refine,
             ..DecodeSettings::default()
         };
         let scores: Vec<ClipScore> = (0..test.len())
@@ -222,6 +226,7 @@ pub fn evaluate(
                 voiced_min: settings.voiced_min,
                 soft_temperature: settings.soft_temperature,
                 hangover_faces: settings.realtime_hangover_faces,
+                refine: settings.refine,
                 ..RealtimeOptions::default()
             };
             let options = if settings.realtime_low_latency {

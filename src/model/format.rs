@@ -8,13 +8,14 @@ use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN}
 use crate::face::FaceShape;
 use crate::features::FrontEndConfig;
 use crate::quantise::Codebook;
+use crate::refine::Refiners;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// File signature.
 pub const MAGIC: [u8; 4] = *b"LSM\x1a";
 /// Format version written by this build; files with a higher version are refused.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 const HEADER_LEN: usize = 4 + 2 + 4;
 const CRC_LEN: usize = 4;
 
@@ -91,6 +92,8 @@ pub struct StoredModel {
     must_end_in_last: bool,
     groups: Vec<StoredGroup>,
     provenance: Provenance,
+    /// Added in version 2.
+    refiners: Refiners,
 }
 
 fn quantise(values: &[f32]) -> StoredEmissions {
@@ -151,6 +154,7 @@ pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, Mode
             })
             .collect(),
         provenance: model.provenance.clone(),
+        refiners: model.refiners.clone(),
     };
     let payload = postcard::to_allocvec(&stored).map_err(|e| ModelError::Decode(e.to_string()))?;
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + CRC_LEN);
@@ -203,8 +207,16 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
             found: crc,
         });
     }
-    let stored: StoredModel =
-        postcard::from_bytes(payload).map_err(|e| ModelError::Decode(e.to_string()))?;
+    let stored: StoredModel = if version < 2 {
+        // A version-1 payload is a version-2 one without its last field; postcard writes the
+        // absent refiners (two `None`s) as two zero bytes.
+        let mut upgraded = payload.to_vec();
+        upgraded.extend_from_slice(&[0, 0]);
+        postcard::from_bytes(&upgraded)
+    } else {
+        postcard::from_bytes(payload)
+    }
+    .map_err(|e| ModelError::Decode(e.to_string()))?;
     let model = Model {
         frontend: stored.frontend,
         codebooks: stored.codebooks,
@@ -226,6 +238,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
             must_end_in_last: stored.must_end_in_last,
         },
         provenance: stored.provenance,
+        refiners: stored.refiners,
     };
     model.validate()?;
     Ok(model)

@@ -14,6 +14,7 @@ pub use units::{
 use crate::face::FaceShape;
 use crate::features::{FrontEndConfig, GROUP_DIMS};
 use crate::quantise::Codebook;
+use crate::refine::Refiners;
 use serde::{Deserialize, Serialize};
 
 /// Number of acoustic feature groups (and HMMs per unit).
@@ -60,6 +61,9 @@ pub struct Model {
     pub units: UnitTables,
     /// Training provenance.
     pub provenance: Provenance,
+    /// Beyond the paper: linear corrections of the decoded faces from their context (none in a
+    /// model trained with the paper's settings).
+    pub refiners: Refiners,
 }
 
 impl Model {
@@ -127,6 +131,8 @@ impl Model {
         if !shapes_finite {
             return bad("a face shape has a non-finite coordinate".into());
         }
-        Ok(())
+        self.refiners
+            .validate()
+            .map_err(|e| ModelError::Inconsistent(e.0))
     }
 }

@@ -6,6 +6,7 @@
 //! 4. [`sequences`]: 128 clusters of voiced five-frame windows (face and acoustic distance); each
 //!    keeps a representative window, and its 15 sub-sequence HMMs learn from every window whose
 //!    faces are close to the representative's.
+//! 5. Beyond the paper, [`refiner`]: the refiners, fitted on the model's own decodings.
 //!
 //! Training is native only (it uses threads) and deterministic: the same corpus and settings give
 //! a bit-identical model whatever the thread count.
@@ -14,11 +15,13 @@
 
 pub mod face_states;
 pub mod prepare;
+mod refiner;
 pub mod sequences;
 mod settings;
 mod tables;
 
 pub use prepare::{prepare_clip, PreparedClip};
+pub use refiner::RefineSettings;
 pub use settings::{Progress, SilentProgress, TrainSettings, TrainSummary};
 
 use crate::corpus::Clip;
@@ -160,7 +163,7 @@ pub fn train(
         .map(|r| (r.initial_log_likelihood, r.final_log_likelihood))
         .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     summary.sequence_log_likelihood = seq_stats.log_likelihood;
-    let model = Model {
+    let mut model = Model {
         frontend: settings.frontend.clone(),
         codebooks,
         states: states.shapes.clone(),
@@ -177,10 +180,19 @@ pub fn train(
             voiced_frames: summary.voiced_frames as u64,
             windows: summary.windows as u64,
         },
+        refiners: Default::default(),
     };
     model
         .validate()
         .map_err(|e| TrainError::Settings(e.to_string()))?;
+    if let Some(refine) = &settings.refine {
+        progress.stage("refiners", 2);
+        model.refiners = refiner::fit_refiners(&model, clips, &prepared, refine, progress);
+        progress.finish_stage();
+        model
+            .validate()
+            .map_err(|e| TrainError::Settings(e.to_string()))?;
+    }
     summary.seconds = started.elapsed().as_secs_f64();
     Ok((model, summary))
 }

@@ -44,6 +44,9 @@ pub struct TrainSettings {
     pub must_end_in_last: bool,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Beyond the paper: fit the refiners (`crate::refine`) on the model's own decodings of the
+    /// training split; `None` = the paper.
+    pub refine: Option<super::RefineSettings>,
 }
 
 impl Default for TrainSettings {
@@ -66,6 +69,7 @@ impl Default for TrainSettings {
             init_prior: 4.0,
             must_end_in_last: true,
             seed: 2002,
+            refine: None,
         }
     }
 }
@@ -99,6 +103,20 @@ impl TrainSettings {
                 "min_windows = {}, max_windows = {}",
                 self.min_windows, self.max_windows
             ));
+        }
+        if let Some(r) = &self.refine {
+            if !r.realtime.is_causal() {
+                return bad("the real-time refiner cannot read future faces".into());
+            }
+            if !(1..=crate::face::SHAPE_DIMS).contains(&r.components)
+                || r.lambda.is_nan()
+                || r.lambda < 0.0
+            {
+                return bad(format!(
+                    "refiner components = {}, lambda = {}",
+                    r.components, r.lambda
+                ));
+            }
         }
         Ok(())
     }

@@ -18,7 +18,8 @@ fn flatten(frames: &[FaceFrame], out: &mut Vec<f32>) {
     }
 }
 
-/// Exact, paper and real-time tracks of 3 s of a speech-like signal at 22.05 kHz.
+/// Exact, paper and real-time tracks of 3 s of a speech-like signal at 22.05 kHz, with the
+/// paper's settings and then with the product's (soft output, voicing, refiners).
 pub fn synth_values() -> Vec<f32> {
     let model = from_bytes(MODEL).expect("default model parses");
     let rate = 22_050;
@@ -42,5 +43,23 @@ pub fn synth_values() -> Vec<f32> {
     )
     .expect("real time");
     flatten(&rt, &mut out);
+    let t = synthesize(
+        &model,
+        &samples,
+        rate,
+        &DecodeSettings::recommended(),
+        &SmoothingSettings::default(),
+    )
+    .expect("recommended synthesis");
+    flatten(&t.frames, &mut out);
+    let live = run_realtime(
+        &model,
+        &samples,
+        rate,
+        realtime::adaptive(),
+        RealtimeOptions::live(),
+    )
+    .expect("live real time");
+    flatten(&live, &mut out);
     out
 }

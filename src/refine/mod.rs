@@ -1,0 +1,282 @@
+//! Beyond the paper: a linear correction of the decoded faces from their acoustic and decoded
+//! context.
+//!
+//! The HMMs see one line of at most 5 faces and a codebook symbol per frame; the correction sees
+//! the continuous features of the faces around the current one and the decoded shapes before
+//! (and offline after) it, and adds a residual learnt by ridge regression on the training split
+//! (`training::refiner`). The residual lives in the first principal components of the training
+//! shapes, so it costs a few thousand multiply-adds per face. Offline it uses past and future
+//! context; in real time only the past, so it adds no latency. Every face from the first voice
+//! on is corrected, silent ones too: the features below the silence threshold still tell the
+//! mouth opening before a word and closing after it, and leaving pauses alone cost 0.02-0.04 of
+//! real-time lip-height r on GRID (`docs/training.md`). Before the first voice a face only gets
+//! the speaker's mean closed-mouth residual.
+
+mod streaming;
+
+pub use streaming::StreamingRefiner;
+
+use crate::decoding::{FaceFrame, Source, FRAMES_PER_FACE};
+use crate::face::{FaceShape, SHAPE_DIMS};
+use crate::features::{FeatureFrame, FEATURE_DIMS};
+use serde::{Deserialize, Serialize};
+
+/// Mean feature vector of one face frame (its four acoustic frames).
+pub type FaceFeatures = [f32; FEATURE_DIMS];
+
+/// How many faces around the current one a [`Refiner`] reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RefineContext {
+    /// Faces before the current one whose features are read.
+    pub features_past: u8,
+    /// Faces after the current one whose features are read (0 in real time).
+    pub features_future: u8,
+    /// Decoded faces before the current one that are read.
+    pub decoded_past: u8,
+    /// Decoded faces after the current one that are read (0 in real time).
+    pub decoded_future: u8,
+}
+
+impl RefineContext {
+    /// Inputs of the linear map: features of every context face, then the projections of every
+    /// decoded context face.
+    pub fn inputs(&self, components: usize) -> usize {
+        (self.features_past as usize + self.features_future as usize + 1) * FEATURE_DIMS
+            + (self.decoded_past as usize + self.decoded_future as usize + 1) * components
+    }
+
+    /// Whether the context reads nothing after the current face.
+    pub fn is_causal(&self) -> bool {
+        self.features_future == 0 && self.decoded_future == 0
+    }
+}
+
+/// A trained correction: `shape += basis^T (W [features..., projections..., 1])`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Refiner {
+    /// Context read around each face.
+    pub context: RefineContext,
+    /// Mean training shape, subtracted before projecting a decoded shape.
+    pub mean_shape: FaceShape,
+    /// Orthonormal principal directions of the training shapes, `components x SHAPE_DIMS`.
+    pub basis: Vec<f32>,
+    /// `components x (inputs + 1)`, the last column the bias; inputs in raw units.
+    pub weights: Vec<f32>,
+    /// The mean residual of faces with silence all around (`components` long): the decoder's
+    /// closed mouth moved to the speaker's mean closed mouth.
+    pub silence_residual: Vec<f32>,
+}
+
+/// Why a refiner is unusable.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct RefinerError(pub String);
+
+impl Refiner {
+    /// Principal components the residual lives in.
+    pub fn components(&self) -> usize {
+        self.basis.len() / SHAPE_DIMS
+    }
+
+    /// Inputs of the linear map.
+    pub fn inputs(&self) -> usize {
+        self.context.inputs(self.components())
+    }
+
+    /// Checks the table sizes agree and every value is finite.
+    pub fn validate(&self) -> Result<(), RefinerError> {
+        let k = self.components();
+        if k == 0 || self.basis.len() != k * SHAPE_DIMS {
+            return Err(RefinerError(format!(
+                "refiner basis has {} values, not a positive multiple of {SHAPE_DIMS}",
+                self.basis.len()
+            )));
+        }
+        if self.silence_residual.len() != k {
+            return Err(RefinerError(format!(
+                "refiner silence residual has {} values, expected {k}",
+                self.silence_residual.len()
+            )));
+        }
+        if self.weights.len() != k * (self.inputs() + 1) {
+            return Err(RefinerError(format!(
+                "refiner weights have {} values, expected {}",
+                self.weights.len(),
+                k * (self.inputs() + 1)
+            )));
+        }
+        let finite = self
+            .basis
+            .iter()
+            .chain(&self.weights)
+            .chain(&self.silence_residual)
+            .all(|v| v.is_finite())
+            && self.mean_shape.is_finite();
+        if !finite {
+            return Err(RefinerError("refiner has a non-finite value".into()));
+        }
+        Ok(())
+    }
+
+    /// Adds the silence residual to `shape` (a face with silence all around).
+    pub fn correct_silence(&self, shape: &mut FaceShape) {
+        for (v, direction) in self
+            .silence_residual
+            .iter()
+            .zip(self.basis.chunks_exact(SHAPE_DIMS))
+        {
+            for (x, b) in shape.xy.iter_mut().zip(direction) {
+                *x += v * b;
+            }
+        }
+    }
+
+    /// Coordinates of `shape` along the principal directions, into `out` (`components` long).
+    pub fn project(&self, shape: &FaceShape, out: &mut [f32]) {
+        for (o, row) in out.iter_mut().zip(self.basis.chunks_exact(SHAPE_DIMS)) {
+            *o = row
+                .iter()
+                .zip(shape.xy.iter().zip(self.mean_shape.xy.iter()))
+                .map(|(b, (x, m))| b * (x - m))
+                .sum();
+        }
+    }
+
+    /// Adds the correction to `shape`. `features(d)` and `projection(d)` give the context face
+    /// `d` faces from the current one (negative = before); callers clamp at the ends.
+    pub fn correct<'a>(
+        &self,
+        features: impl Fn(isize) -> &'a FaceFeatures,
+        projection: impl Fn(isize) -> &'a [f32],
+        shape: &mut FaceShape,
+    ) {
+        let c = self.context;
+        let row_len = self.inputs() + 1;
+        for (k, row) in self.weights.chunks_exact(row_len).enumerate() {
+            let mut at = 0;
+            let mut v = row[row_len - 1];
+            for d in -(c.features_past as isize)..=c.features_future as isize {
+                v += dot(&row[at..at + FEATURE_DIMS], features(d));
+                at += FEATURE_DIMS;
+            }
+            let m = self.components();
+            for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
+                v += dot(&row[at..at + m], projection(d));
+                at += m;
+            }
+            let direction = &self.basis[k * SHAPE_DIMS..(k + 1) * SHAPE_DIMS];
+            for (x, b) in shape.xy.iter_mut().zip(direction) {
+                *x += v * b;
+            }
+        }
+    }
+}
+
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Mean features of each of `faces` face frames; frames past the end repeat the last one.
+pub fn face_features(features: &[FeatureFrame], faces: usize) -> Vec<FaceFeatures> {
+    (0..faces)
+        .map(|j| {
+            let mut out = [0.0f32; FEATURE_DIMS];
+            for k in j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE {
+                let f = features
+                    .get(k)
+                    .or(features.last())
+                    .copied()
+                    .unwrap_or([0.0; FEATURE_DIMS]);
+                for (o, v) in out.iter_mut().zip(f.iter()) {
+                    *o += v * 0.25;
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Whether face `j` is corrected: voice has been heard by then (the context included).
+/// Before the first voice the features are normalised by means that have heard only silence
+/// (the adaptive mode), so the faces get the constant silence residual instead.
+pub fn heard_voice(sources: &[Source], j: usize, context: &RefineContext) -> bool {
+    let b =
+        (j + 1 + context.features_future.max(context.decoded_future) as usize).min(sources.len());
+    sources[..b].iter().any(|s| *s != Source::Silence)
+}
+
+/// The corrected shapes of a whole track: `shapes` decoded (and smoothed) for the face frames
+/// whose mean features are `features`, their sources `sources`.
+pub fn refine_shapes(
+    refiner: &Refiner,
+    features: &[FaceFeatures],
+    shapes: &[FaceShape],
+    sources: &[Source],
+) -> Vec<FaceShape> {
+    let n = shapes.len().min(features.len()).min(sources.len());
+    if n == 0 {
+        return shapes.to_vec();
+    }
+    let m = refiner.components();
+    let mut projections = vec![0.0f32; n * m];
+    for (p, s) in projections.chunks_exact_mut(m).zip(shapes) {
+        refiner.project(s, p);
+    }
+    let clamp = |j: usize, d: isize| (j as isize + d).clamp(0, n as isize - 1) as usize;
+    let mut out = shapes.to_vec();
+    for (j, o) in out.iter_mut().enumerate().take(n) {
+        if !heard_voice(sources, j, &refiner.context) {
+            refiner.correct_silence(o);
+            continue;
+        }
+        refiner.correct(
+            |d| &features[clamp(j, d)],
+            |d| {
+                let k = clamp(j, d);
+                &projections[k * m..(k + 1) * m]
+            },
+            o,
+        );
+    }
+    out
+}
+
+/// [`refine_shapes`] applied to a decoded track in place.
+pub fn refine_frames(refiner: &Refiner, features: &[FaceFeatures], frames: &mut [FaceFrame]) {
+    let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
+    let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
+    for (f, s) in frames
+        .iter_mut()
+        .zip(refine_shapes(refiner, features, &shapes, &sources))
+    {
+        f.shape = s;
+    }
+}
+
+/// The refiners a model carries: one for offline synthesis, one for real time (causal).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Refiners {
+    /// Used by offline synthesis when its settings ask for refinement.
+    pub offline: Option<Refiner>,
+    /// Used by the real-time decoder when its options ask for refinement; causal.
+    pub realtime: Option<Refiner>,
+}
+
+impl Refiners {
+    /// Checks both refiners; the real-time one must read no future.
+    pub fn validate(&self) -> Result<(), RefinerError> {
+        if let Some(r) = &self.offline {
+            r.validate()?;
+        }
+        if let Some(r) = &self.realtime {
+            r.validate()?;
+            if !r.context.is_causal() {
+                return Err(RefinerError(
+                    "the real-time refiner reads future faces".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

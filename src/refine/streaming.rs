@@ -1,0 +1,78 @@
+//! The causal refiner of the real-time decoder: ring buffers of the last faces, allocated once.
+
+use super::{FaceFeatures, Refiner};
+use crate::decoding::Source;
+use crate::face::FaceShape;
+use crate::features::FEATURE_DIMS;
+
+/// Keeps the context a causal [`Refiner`] reads and corrects one face at a time.
+#[derive(Clone, Debug)]
+pub struct StreamingRefiner {
+    refiner: Refiner,
+    features: Vec<FaceFeatures>,
+    projections: Vec<f32>,
+    /// Faces pushed since the last reset (the ring holds the last `len` of them).
+    pushed: usize,
+    /// Whether a face since the last reset was not silence.
+    heard_voice: bool,
+}
+
+impl StreamingRefiner {
+    /// A streaming refiner; `None` when `refiner` reads future faces.
+    pub fn new(refiner: Refiner) -> Option<Self> {
+        if !refiner.context.is_causal() {
+            return None;
+        }
+        let f = refiner.context.features_past as usize + 1;
+        let p = refiner.context.decoded_past as usize + 1;
+        let m = refiner.components();
+        Some(Self {
+            features: vec![[0.0; FEATURE_DIMS]; f],
+            projections: vec![0.0; p * m],
+            refiner,
+            pushed: 0,
+            heard_voice: false,
+        })
+    }
+
+    /// Forgets every face seen.
+    pub fn reset(&mut self) {
+        self.pushed = 0;
+        self.heard_voice = false;
+    }
+
+    /// Records face `features` and its decoded `shape`, then corrects `shape` in place (see
+    /// [`super::heard_voice`]). Allocates nothing.
+    pub fn push(&mut self, features: &FaceFeatures, source: Source, shape: &mut FaceShape) {
+        let m = self.refiner.components();
+        let f_len = self.features.len();
+        let p_len = self.projections.len() / m;
+        let slot = self.pushed;
+        self.features[slot % f_len] = *features;
+        let p = slot % p_len;
+        self.refiner
+            .project(shape, &mut self.projections[p * m..(p + 1) * m]);
+        self.pushed += 1;
+        self.heard_voice |= source != Source::Silence;
+        if !self.heard_voice {
+            self.refiner.correct_silence(shape);
+            return;
+        }
+        // Before the context has filled, the oldest face stands in for the missing ones, as
+        // the offline refiner clamps at the start of a track.
+        let back = |d: isize, len: usize| -> usize {
+            let age = (-d) as usize;
+            let age = age.min(slot);
+            (slot - age) % len
+        };
+        let (features, projections, refiner) = (&self.features, &self.projections, &self.refiner);
+        refiner.correct(
+            |d| &features[back(d, f_len)],
+            |d| {
+                let k = back(d, p_len);
+                &projections[k * m..(k + 1) * m]
+            },
+            shape,
+        );
+    }
+}

@@ -1,0 +1,330 @@
+//! Fitting the refiners (`crate::refine`) on the trained model's own decodings of the training
+//! split: principal directions of the training shapes, then ridge regression of the residual
+//! `truth - decoded` along them.
+
+use super::PreparedClip;
+use crate::corpus::Clip;
+use crate::decoding::{
+    run_realtime_with_features, synthesize, DecodeSettings, RealtimeOptions, Source,
+};
+use crate::face::{FaceShape, SHAPE_DIMS};
+use crate::features::{self, Normalisation};
+use crate::model::Model;
+use crate::refine::{face_features, heard_voice, FaceFeatures, RefineContext, Refiner, Refiners};
+use crate::smoothing::SmoothingSettings;
+use nalgebra::{DMatrix, SymmetricEigen};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// How the refiners are fitted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RefineSettings {
+    /// Context of the offline refiner.
+    pub offline: RefineContext,
+    /// Context of the real-time refiner (must be causal).
+    pub realtime: RefineContext,
+    /// Principal components of the residual.
+    pub components: usize,
+    /// Ridge penalty on standardised inputs.
+    pub lambda: f64,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        Self {
+            offline: RefineContext {
+                features_past: 15,
+                features_future: 15,
+                decoded_past: 8,
+                decoded_future: 8,
+            },
+            realtime: RefineContext {
+                features_past: 15,
+                features_future: 0,
+                decoded_past: 8,
+                decoded_future: 0,
+            },
+            components: 24,
+            lambda: 10.0,
+        }
+    }
+}
+
+/// One training clip as the refiner sees it.
+struct Decoded<'a> {
+    clip: &'a PreparedClip,
+    features: Vec<FaceFeatures>,
+    shapes: Vec<FaceShape>,
+    sources: Vec<Source>,
+}
+
+/// Fits both refiners of `model` (which has none yet) on the training `clips`.
+pub fn fit_refiners(
+    model: &Model,
+    clips: &[Clip],
+    prepared: &[PreparedClip],
+    settings: &RefineSettings,
+    progress: &dyn super::Progress,
+) -> Refiners {
+    let (mean_shape, basis) = principal_directions(prepared, settings.components);
+    let decode = DecodeSettings::recommended();
+    let smoothing = SmoothingSettings::default();
+    let decoded = |offline: bool| -> Vec<Decoded> {
+        (0..clips.len())
+            .into_par_iter()
+            .filter_map(|i| {
+                let (c, p) = (&clips[i], &prepared[i]);
+                let (frames, features) = if offline {
+                    let frames = synthesize(
+                        model,
+                        &c.audio.samples,
+                        c.audio.sample_rate,
+                        &decode,
+                        &smoothing,
+                    )
+                    .ok()?
+                    .frames;
+                    let features = face_features(&p.features, frames.len());
+                    (frames, features)
+                } else {
+                    // Another clip of the speaker stands in for the user's calibration, as in
+                    // `lipsync eval`.
+                    let other = (1..clips.len())
+                        .map(|k| (i + clips.len() - k) % clips.len())
+                        .find(|&k| clips[k].info.speaker == c.info.speaker)
+                        .unwrap_or(i);
+                    let cal = &clips[other];
+                    let a = features::analyse(
+                        &cal.audio.samples,
+                        cal.audio.sample_rate,
+                        &model.frontend,
+                    )
+                    .ok()?;
+                    let own = Normalisation::Fixed {
+                        means: a.means,
+                        threshold: a.threshold,
+                    };
+                    run_realtime_with_features(
+                        model,
+                        &c.audio.samples,
+                        c.audio.sample_rate,
+                        own,
+                        RealtimeOptions::live(),
+                    )
+                    .ok()?
+                    .into_iter()
+                    .unzip()
+                };
+                let n = frames.len().min(p.faces.len()).min(features.len());
+                Some(Decoded {
+                    clip: p,
+                    features: features[..n].to_vec(),
+                    shapes: frames[..n].iter().map(|f| f.shape).collect(),
+                    sources: frames[..n].iter().map(|f| f.source).collect(),
+                })
+            })
+            .collect()
+    };
+    let fit = |offline: bool, context: RefineContext| -> Option<Refiner> {
+        let clips = decoded(offline);
+        let refiner = fit_one(&clips, context, &mean_shape, &basis, settings.lambda);
+        progress.advance(1);
+        refiner
+    };
+    Refiners {
+        offline: fit(true, settings.offline),
+        realtime: fit(false, settings.realtime),
+    }
+}
+
+/// Mean and the `k` leading principal directions of the tracked training shapes.
+fn principal_directions(prepared: &[PreparedClip], k: usize) -> (FaceShape, Vec<f32>) {
+    let shapes: Vec<&FaceShape> = prepared
+        .iter()
+        .flat_map(|p| p.voiced_shapes().chain(p.silent_shapes()))
+        .collect();
+    let n = shapes.len().max(1) as f64;
+    let mut mean = [0.0f64; SHAPE_DIMS];
+    for s in &shapes {
+        for (m, v) in mean.iter_mut().zip(s.xy.iter()) {
+            *m += *v as f64 / n;
+        }
+    }
+    let mut cov = DMatrix::<f64>::zeros(SHAPE_DIMS, SHAPE_DIMS);
+    for s in &shapes {
+        let d = nalgebra::DVector::from_iterator(
+            SHAPE_DIMS,
+            s.xy.iter().zip(&mean).map(|(v, m)| *v as f64 - m),
+        );
+        cov.ger(1.0 / n, &d, &d, 1.0);
+    }
+    let eig = SymmetricEigen::new(cov);
+    let mut order: Vec<usize> = (0..SHAPE_DIMS).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let mut basis = Vec::with_capacity(k * SHAPE_DIMS);
+    for &i in order.iter().take(k.min(SHAPE_DIMS)) {
+        let col = eig.eigenvectors.column(i);
+        // A fixed sign (largest coordinate positive) keeps the model bit-identical across runs.
+        let big = col
+            .iter()
+            .copied()
+            .fold(0.0f64, |a, v| if v.abs() > a.abs() { v } else { a });
+        let sign = if big < 0.0 { -1.0 } else { 1.0 };
+        basis.extend(col.iter().map(|v| (v * sign) as f32));
+    }
+    let mut mean_shape = FaceShape::default();
+    for (o, m) in mean_shape.xy.iter_mut().zip(mean) {
+        *o = m as f32;
+    }
+    (mean_shape, basis)
+}
+
+/// Ridge regression of the residual coordinates on the context inputs.
+fn fit_one(
+    clips: &[Decoded],
+    context: RefineContext,
+    mean_shape: &FaceShape,
+    basis: &[f32],
+    lambda: f64,
+) -> Option<Refiner> {
+    let k = basis.len() / SHAPE_DIMS;
+    let mut refiner = Refiner {
+        context,
+        mean_shape: *mean_shape,
+        basis: basis.to_vec(),
+        weights: Vec::new(),
+        silence_residual: vec![0.0; k],
+    };
+    let d = refiner.inputs();
+    // Normal equations accumulated over blocks of rows, in f64.
+    let mut xtx = DMatrix::<f64>::zeros(d, d);
+    let mut xty = DMatrix::<f64>::zeros(d, k);
+    let mut sum_x = vec![0.0f64; d];
+    let mut sum_y = vec![0.0f64; k];
+    let mut rows = 0usize;
+    const BLOCK: usize = 2048;
+    let mut xb = DMatrix::<f64>::zeros(BLOCK, d);
+    let mut yb = DMatrix::<f64>::zeros(BLOCK, k);
+    let mut filled = 0;
+    let mut flush = |xb: &DMatrix<f64>, yb: &DMatrix<f64>, filled: usize| {
+        let x = xb.rows(0, filled);
+        let y = yb.rows(0, filled);
+        xtx += x.transpose() * x;
+        xty += x.transpose() * y;
+        for (s, c) in sum_x.iter_mut().zip(x.column_iter()) {
+            *s += c.sum();
+        }
+        for (s, c) in sum_y.iter_mut().zip(y.column_iter()) {
+            *s += c.sum();
+        }
+        rows += filled;
+    };
+    let mut input = vec![0.0f32; d];
+    let mut projections: Vec<f32> = Vec::new();
+    let mut residual = vec![0.0f32; k];
+    let mut silence_sum = vec![0.0f64; k];
+    let mut silence_rows = 0usize;
+    for c in clips {
+        let n = c.shapes.len();
+        projections.resize(n * k, 0.0);
+        for (p, s) in projections.chunks_exact_mut(k).zip(&c.shapes) {
+            refiner.project(s, p);
+        }
+        let clamp = |j: usize, o: isize| (j as isize + o).clamp(0, n as isize - 1) as usize;
+        for j in 0..n {
+            let tracked = c.clip.voiced_faces[j] || c.clip.silent_faces[j];
+            if !tracked {
+                continue;
+            }
+            let residual_of = |out: &mut [f32]| {
+                let mut diff = c.clip.faces[j];
+                for (x, y) in diff.xy.iter_mut().zip(c.shapes[j].xy.iter()) {
+                    *x -= y;
+                }
+                for (r, row) in out.iter_mut().zip(basis.chunks_exact(SHAPE_DIMS)) {
+                    *r = row.iter().zip(diff.xy.iter()).map(|(b, x)| b * x).sum();
+                }
+            };
+            residual_of(&mut residual);
+            if !heard_voice(&c.sources, j, &context) {
+                for (s, r) in silence_sum.iter_mut().zip(&residual) {
+                    *s += *r as f64;
+                }
+                silence_rows += 1;
+                continue;
+            }
+            let mut at = 0;
+            for o in -(context.features_past as isize)..=context.features_future as isize {
+                input[at..at + c.features[0].len()].copy_from_slice(&c.features[clamp(j, o)]);
+                at += c.features[0].len();
+            }
+            for o in -(context.decoded_past as isize)..=context.decoded_future as isize {
+                let q = clamp(j, o);
+                input[at..at + k].copy_from_slice(&projections[q * k..(q + 1) * k]);
+                at += k;
+            }
+            for (i, v) in input.iter().enumerate() {
+                xb[(filled, i)] = *v as f64;
+            }
+            for (i, v) in residual.iter().enumerate() {
+                yb[(filled, i)] = *v as f64;
+            }
+            filled += 1;
+            if filled == BLOCK {
+                flush(&xb, &yb, filled);
+                filled = 0;
+            }
+        }
+    }
+    if filled > 0 {
+        flush(&xb, &yb, filled);
+    }
+    if rows <= d {
+        return None;
+    }
+    let n = rows as f64;
+    let mean_x: Vec<f64> = sum_x.iter().map(|s| s / n).collect();
+    let mean_y: Vec<f64> = sum_y.iter().map(|s| s / n).collect();
+    // Centre, then standardise so one penalty suits every input.
+    let mut cov = xtx;
+    for a in 0..d {
+        for b in 0..d {
+            cov[(a, b)] -= n * mean_x[a] * mean_x[b];
+        }
+    }
+    let scale: Vec<f64> = (0..d).map(|i| (cov[(i, i)] / n).sqrt().max(1e-9)).collect();
+    let mut cxy = xty;
+    for a in 0..d {
+        for c in 0..k {
+            cxy[(a, c)] -= n * mean_x[a] * mean_y[c];
+        }
+    }
+    for a in 0..d {
+        for b in 0..d {
+            cov[(a, b)] /= scale[a] * scale[b];
+        }
+        cov[(a, a)] += lambda;
+        for c in 0..k {
+            cxy[(a, c)] /= scale[a];
+        }
+    }
+    let w = cov.cholesky()?.solve(&cxy);
+    let mut weights = vec![0.0f32; k * (d + 1)];
+    for c in 0..k {
+        let row = &mut weights[c * (d + 1)..(c + 1) * (d + 1)];
+        let mut bias = mean_y[c];
+        for i in 0..d {
+            let raw = w[(i, c)] / scale[i];
+            row[i] = raw as f32;
+            bias -= raw * mean_x[i];
+        }
+        row[d] = bias as f32;
+    }
+    refiner.weights = weights;
+    refiner.silence_residual = silence_sum
+        .iter()
+        .map(|s| (s / silence_rows.max(1) as f64) as f32)
+        .collect();
+    refiner.validate().ok()?;
+    Some(refiner)
+}
