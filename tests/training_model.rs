@@ -386,6 +386,7 @@ fn refined_model() -> &'static Model {
             offline: context(4),
             realtime: context(0),
             components: 8,
+            realtime_components: 6,
             lambda: 10.0,
         };
         let settings = TrainSettings {

@@ -23,8 +23,11 @@ pub struct RefineSettings {
     pub offline: RefineContext,
     /// Context of the real-time refiner (must be causal).
     pub realtime: RefineContext,
-    /// Principal components of the residual.
+    /// Principal components of the offline refiner's residual.
     pub components: usize,
+    /// Principal components of the real-time refiner's residual (fewer: it runs in the
+    /// AudioWorklet for every face).
+    pub realtime_components: usize,
     /// Ridge penalty on standardised inputs.
     pub lambda: f64,
 }
@@ -39,12 +42,13 @@ impl Default for RefineSettings {
                 decoded_future: 8,
             },
             realtime: RefineContext {
-                features_past: 15,
+                features_past: 10,
                 features_future: 0,
-                decoded_past: 8,
+                decoded_past: 6,
                 decoded_future: 0,
             },
             components: 24,
+            realtime_components: 12,
             lambda: 10.0,
         }
     }
@@ -66,7 +70,10 @@ pub fn fit_refiners(
     settings: &RefineSettings,
     progress: &dyn super::Progress,
 ) -> Refiners {
-    let (mean_shape, basis) = principal_directions(prepared, settings.components);
+    let (mean_shape, basis) = principal_directions(
+        prepared,
+        settings.components.max(settings.realtime_components),
+    );
     let decode = DecodeSettings::recommended();
     let smoothing = SmoothingSettings::default();
     let decoded = |offline: bool| -> Vec<Decoded> {
@@ -125,15 +132,16 @@ pub fn fit_refiners(
             })
             .collect()
     };
-    let fit = |offline: bool, context: RefineContext| -> Option<Refiner> {
+    let fit = |offline: bool, context: RefineContext, components: usize| -> Option<Refiner> {
+        let basis = &basis[..components.min(basis.len() / SHAPE_DIMS) * SHAPE_DIMS];
         let clips = decoded(offline);
-        let refiner = fit_one(&clips, context, &mean_shape, &basis, settings.lambda);
+        let refiner = fit_one(&clips, context, &mean_shape, basis, settings.lambda);
         progress.advance(1);
         refiner
     };
     Refiners {
-        offline: fit(true, settings.offline),
-        realtime: fit(false, settings.realtime),
+        offline: fit(true, settings.offline, settings.components),
+        realtime: fit(false, settings.realtime, settings.realtime_components),
     }
 }
 

@@ -108,13 +108,15 @@ impl TrainSettings {
             if !r.realtime.is_causal() {
                 return bad("the real-time refiner cannot read future faces".into());
             }
-            if !(1..=crate::face::SHAPE_DIMS).contains(&r.components)
+            let components = 1..=crate::face::SHAPE_DIMS;
+            if !components.contains(&r.components)
+                || !components.contains(&r.realtime_components)
                 || r.lambda.is_nan()
                 || r.lambda < 0.0
             {
                 return bad(format!(
-                    "refiner components = {}, lambda = {}",
-                    r.components, r.lambda
+                    "refiner components = {} / {}, lambda = {}",
+                    r.components, r.realtime_components, r.lambda
                 ));
             }
         }
