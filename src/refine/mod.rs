@@ -5,12 +5,12 @@
 //! the continuous features of the faces around the current one and the decoded shapes before
 //! (and offline after) it, and adds a residual learnt by ridge regression on the training split
 //! (`training::refiner`). The residual lives in the first principal components of the training
-//! shapes, so it costs a few thousand multiply-adds per face. Offline it uses past and future
+//! shapes, so it costs 5,000 (real time) to 30,000 (offline) multiply-adds per face. Offline it uses past and future
 //! context; in real time only the past, so it adds no latency. Every face from the first voice
 //! on is corrected, silent ones too: the features below the silence threshold still tell the
 //! mouth opening before a word and closing after it, and leaving pauses alone cost 0.02-0.04 of
-//! real-time lip-height r on GRID (`docs/training.md`). Before the first voice a face only gets
-//! the speaker's mean closed-mouth residual.
+//! real-time lip-height r on GRID (`docs/training.md`). Before the first voice a face keeps the
+//! closed mouth offline and gets the speaker's mean mouth before speaking in real time.
 
 mod streaming;
 
@@ -62,8 +62,8 @@ pub struct Refiner {
     pub basis: Vec<f32>,
     /// `components x (inputs + 1)`, the last column the bias; inputs in raw units.
     pub weights: Vec<f32>,
-    /// The mean residual of faces with silence all around (`components` long): the decoder's
-    /// closed mouth moved to the speaker's mean closed mouth.
+    /// The mean residual of the faces before the first voice (`components` long; zero offline,
+    /// where those faces keep the closed mouth): the speaker's mouth before speaking.
     pub silence_residual: Vec<f32>,
 }
 
@@ -118,7 +118,7 @@ impl Refiner {
         Ok(())
     }
 
-    /// Adds the silence residual to `shape` (a face with silence all around).
+    /// Adds the silence residual to `shape` (a face before the first voice).
     pub fn correct_silence(&self, shape: &mut FaceShape) {
         for (v, direction) in self
             .silence_residual
@@ -151,20 +151,29 @@ impl Refiner {
         shape: &mut FaceShape,
     ) {
         let c = self.context;
+        let m = self.components();
         let row_len = self.inputs() + 1;
-        for (k, row) in self.weights.chunks_exact(row_len).enumerate() {
-            let mut at = 0;
-            let mut v = row[row_len - 1];
-            for d in -(c.features_past as isize)..=c.features_future as isize {
-                v += dot(&row[at..at + FEATURE_DIMS], features(d));
-                at += FEATURE_DIMS;
+        let mut acc = [0.0f32; SHAPE_DIMS];
+        for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
+            *a = row[row_len - 1];
+        }
+        // Context face by context face, so each one's inputs are fetched once for every output.
+        let mut at = 0;
+        for d in -(c.features_past as isize)..=c.features_future as isize {
+            let x = features(d);
+            for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
+                *a += dot(&row[at..at + FEATURE_DIMS], x);
             }
-            let m = self.components();
-            for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
-                v += dot(&row[at..at + m], projection(d));
-                at += m;
+            at += FEATURE_DIMS;
+        }
+        for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
+            let x = projection(d);
+            for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
+                *a += dot(&row[at..at + m], x);
             }
-            let direction = &self.basis[k * SHAPE_DIMS..(k + 1) * SHAPE_DIMS];
+            at += m;
+        }
+        for (v, direction) in acc.iter().zip(self.basis.chunks_exact(SHAPE_DIMS)) {
             for (x, b) in shape.xy.iter_mut().zip(direction) {
                 *x += v * b;
             }
@@ -172,9 +181,25 @@ impl Refiner {
     }
 }
 
+/// Dot product with four running sums: independent chains the CPU overlaps (a single chain
+/// waits on every add), in a fixed order so native and wasm give the same bits.
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut s = [0.0f32; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f32 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a4.zip(b4) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// Mean features of each of `faces` face frames; frames past the end repeat the last one.
@@ -199,7 +224,8 @@ pub fn face_features(features: &[FeatureFrame], faces: usize) -> Vec<FaceFeature
 
 /// Whether face `j` is corrected: voice has been heard by then (the context included).
 /// Before the first voice the features are normalised by means that have heard only silence
-/// (the adaptive mode), so the faces get the constant silence residual instead.
+/// (the adaptive mode), so the faces get the constant silence residual instead (zero in the
+/// offline refiner).
 pub fn heard_voice(sources: &[Source], j: usize, context: &RefineContext) -> bool {
     let b =
         (j + 1 + context.features_future.max(context.decoded_future) as usize).min(sources.len());

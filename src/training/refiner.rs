@@ -135,7 +135,17 @@ pub fn fit_refiners(
     let fit = |offline: bool, context: RefineContext, components: usize| -> Option<Refiner> {
         let basis = &basis[..components.min(basis.len() / SHAPE_DIMS) * SHAPE_DIMS];
         let clips = decoded(offline);
-        let refiner = fit_one(&clips, context, &mean_shape, basis, settings.lambda);
+        // Offline, the faces before the first voice that the context does not reach are more
+        // than 600 ms from speech: they keep the closed mouth. In real time every face before
+        // the first voice is one, the last ones opening for the first word.
+        let refiner = fit_one(
+            &clips,
+            context,
+            &mean_shape,
+            basis,
+            settings.lambda,
+            !offline,
+        );
         progress.advance(1);
         refiner
     };
@@ -194,6 +204,7 @@ fn fit_one(
     mean_shape: &FaceShape,
     basis: &[f32],
     lambda: f64,
+    pre_voice_residual: bool,
 ) -> Option<Refiner> {
     let k = basis.len() / SHAPE_DIMS;
     let mut refiner = Refiner {
@@ -329,10 +340,12 @@ fn fit_one(
         row[d] = bias as f32;
     }
     refiner.weights = weights;
-    refiner.silence_residual = silence_sum
-        .iter()
-        .map(|s| (s / silence_rows.max(1) as f64) as f32)
-        .collect();
+    if pre_voice_residual {
+        refiner.silence_residual = silence_sum
+            .iter()
+            .map(|s| (s / silence_rows.max(1) as f64) as f32)
+            .collect();
+    }
     refiner.validate().ok()?;
     Some(refiner)
 }
