@@ -13,17 +13,9 @@ const STATIC: [usize; 13] = [0, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14];
 /// Context of the ridge baseline, in face frames each side (the issue's +-6).
 pub const RIDGE_CONTEXT: usize = 6;
 
-/// Mean 27-D feature vector of face frame `j`.
+/// Mean 27-D feature vector of face frame `j` (the refiners' input, `crate::refine`).
 fn face_features(p: &PreparedClip, j: usize) -> [f32; FEATURE_DIMS] {
-    let mut out = [0.0f32; FEATURE_DIMS];
-    for k in j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE {
-        if let Some(f) = p.features.get(k) {
-            for (o, v) in out.iter_mut().zip(f.iter()) {
-                *o += v / FRAMES_PER_FACE as f32;
-            }
-        }
-    }
-    out
+    crate::refine::face_mean(&p.features, j)
 }
 
 fn tracked(p: &PreparedClip) -> impl Iterator<Item = usize> + '_ {

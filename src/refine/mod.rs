@@ -202,24 +202,26 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
-/// Mean features of each of `faces` face frames; frames past the end repeat the last one.
+/// Mean features of face frame `j` (acoustic frames `4j..4j+3`); frames past the end repeat the
+/// last one.
+pub fn face_mean(features: &[FeatureFrame], j: usize) -> FaceFeatures {
+    let mut out = [0.0f32; FEATURE_DIMS];
+    for k in j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE {
+        let f = features
+            .get(k)
+            .or(features.last())
+            .copied()
+            .unwrap_or([0.0; FEATURE_DIMS]);
+        for (o, v) in out.iter_mut().zip(f.iter()) {
+            *o += v * 0.25;
+        }
+    }
+    out
+}
+
+/// [`face_mean`] of each of `faces` face frames.
 pub fn face_features(features: &[FeatureFrame], faces: usize) -> Vec<FaceFeatures> {
-    (0..faces)
-        .map(|j| {
-            let mut out = [0.0f32; FEATURE_DIMS];
-            for k in j * FRAMES_PER_FACE..(j + 1) * FRAMES_PER_FACE {
-                let f = features
-                    .get(k)
-                    .or(features.last())
-                    .copied()
-                    .unwrap_or([0.0; FEATURE_DIMS]);
-                for (o, v) in out.iter_mut().zip(f.iter()) {
-                    *o += v * 0.25;
-                }
-            }
-            out
-        })
-        .collect()
+    (0..faces).map(|j| face_mean(features, j)).collect()
 }
 
 /// Whether face `j` is corrected: voice has been heard by then (the context included).

@@ -5,8 +5,8 @@ the synthesised one before smoothing; (C) the same after smoothing. In (B) and (
 synthesised frame is marked by the model that produced it, as in the paper: + silence,
 square = sequence HMM, circle = state HMM.
 
-The synthesised tracks come from the project CLI (`lipsync synth`, run twice: default and
-`--no-smooth`); the recorded lip height is y66 - y62 from the corpus CSV (eye-corner units);
+The synthesised tracks come from the project CLI (`lipsync synth --no-refine`, run twice:
+default and `--no-smooth`); the recorded lip height is y66 - y62 from the corpus CSV (eye-corner units);
 words come from the GRID .align file (times in 1/25000 s).
 """
 
@@ -114,7 +114,9 @@ def waveform(path):
 
 
 def run_cli(binary, wav, model, out, extra):
-    cmd = [binary, "synth", wav, "--model", model, "--out", out, *extra]
+    # The paper's figure shows the HMM decoder and its smoothing: the refiners (beyond the
+    # paper) would blur the before/after-smoothing comparison.
+    cmd = [binary, "synth", wav, "--model", model, "--no-refine", "--out", out, *extra]
     print("running:", " ".join(cmd))
     try:
         result = subprocess.run(cmd, capture_output=True, text=True)
