@@ -515,4 +515,14 @@ fn a_refiner_of_the_wrong_size_is_refused() {
     }
     let err = to_bytes(&model, true).unwrap_err();
     assert!(err.to_string().contains("future"), "{err}");
+    // More components than a shape has coordinates.
+    let mut model = refined_model().clone();
+    if let Some(r) = &mut model.refiners.offline {
+        let k = 55;
+        r.basis = vec![0.0; k * 54];
+        r.silence_residual = vec![0.0; k];
+        r.weights = vec![0.0; k * (r.context.inputs(k) + 1)];
+    }
+    let err = to_bytes(&model, true).unwrap_err();
+    assert!(err.to_string().contains("components"), "{err}");
 }

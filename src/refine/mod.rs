@@ -86,9 +86,9 @@ impl Refiner {
     /// Checks the table sizes agree and every value is finite.
     pub fn validate(&self) -> Result<(), RefinerError> {
         let k = self.components();
-        if k == 0 || self.basis.len() != k * SHAPE_DIMS {
+        if k == 0 || k > SHAPE_DIMS || self.basis.len() != k * SHAPE_DIMS {
             return Err(RefinerError(format!(
-                "refiner basis has {} values, not a positive multiple of {SHAPE_DIMS}",
+                "refiner basis has {} values, not 1 to {SHAPE_DIMS} components of {SHAPE_DIMS}",
                 self.basis.len()
             )));
         }
