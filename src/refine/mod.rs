@@ -142,6 +142,28 @@ impl Refiner {
         }
     }
 
+    /// The inputs [`correct`](Self::correct) weighs, in its order, into `out` (`inputs()`
+    /// long): the features of every context face, oldest first, then the projections of every
+    /// decoded context face. Training fits the weights on exactly this layout.
+    pub fn gather_inputs<'a>(
+        &self,
+        features: impl Fn(isize) -> &'a FaceFeatures,
+        projection: impl Fn(isize) -> &'a [f32],
+        out: &mut [f32],
+    ) {
+        let c = self.context;
+        let m = self.components();
+        let mut at = 0;
+        for d in -(c.features_past as isize)..=c.features_future as isize {
+            out[at..at + FEATURE_DIMS].copy_from_slice(features(d));
+            at += FEATURE_DIMS;
+        }
+        for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
+            out[at..at + m].copy_from_slice(projection(d));
+            at += m;
+        }
+    }
+
     /// Adds the correction to `shape`. `features(d)` and `projection(d)` give the context face
     /// `d` faces from the current one (negative = before); callers clamp at the ends.
     pub fn correct<'a>(

@@ -272,16 +272,14 @@ fn fit_one(
                 silence_rows += 1;
                 continue;
             }
-            let mut at = 0;
-            for o in -(context.features_past as isize)..=context.features_future as isize {
-                input[at..at + c.features[0].len()].copy_from_slice(&c.features[clamp(j, o)]);
-                at += c.features[0].len();
-            }
-            for o in -(context.decoded_past as isize)..=context.decoded_future as isize {
-                let q = clamp(j, o);
-                input[at..at + k].copy_from_slice(&projections[q * k..(q + 1) * k]);
-                at += k;
-            }
+            refiner.gather_inputs(
+                |o| &c.features[clamp(j, o)],
+                |o| {
+                    let q = clamp(j, o);
+                    &projections[q * k..(q + 1) * k]
+                },
+                &mut input,
+            );
             for (i, v) in input.iter().enumerate() {
                 xb[(filled, i)] = *v as f64;
             }
