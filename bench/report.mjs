@@ -75,7 +75,7 @@ export function targetsOf(results) {
 
 /** Feature extraction speed from one run: native (benches/pipeline.rs), the wasm export in Node
  * and in a Chromium Worker (bench/web/frontend.js), in seconds of audio per second. */
-export function frontEndSection({ native, node, chromium, simd, loadAverage }) {
+export function frontEndSection({ native, node, chromium, loadAverage }) {
   const stage = (key) => native?.stages?.[key]?.audio_seconds_per_second ?? null;
   const wasm = (m, extra) => (m ? { ...extra, batch: m.batch.audioSecondsPerSecond, streaming: m.streaming.audioSecondsPerSecond, frames: { batch: m.batch.frames, streaming: m.streaming.frames }, bestMs: { batch: m.batch.bestMs, streaming: m.streaming.bestMs }, runs: m.batch.ms.length, modelConfig: m.modelConfig } : null);
   const cm = chromium?.frontEnd;
@@ -85,7 +85,7 @@ export function frontEndSection({ native, node, chromium, simd, loadAverage }) {
     audioSeconds: native?.audio_seconds ?? node?.audioSeconds ?? cm?.audioSeconds ?? null,
     sampleRate: native?.sample_rate ?? node?.sampleRate ?? cm?.sampleRate ?? null,
     block: node?.block ?? cm?.block ?? 128,
-    simd128: Boolean(simd),
+    simd128: true,
     native: native ? { clock: native.clock, model: native.model, batch: stage('frontend_batch'), streaming: stage('frontend_streaming'), runs: native.runs } : null,
     wasmNode: wasm(node, { clock: 'process CPU time', node: node?.node }),
     wasmChromium: wasm(cm, { clock: 'performance.now() in a Worker', browser: chromium?.userAgent?.match(/Chrom\w*\/[\d.]+/)?.[0] ?? null, crossOriginIsolated: cm?.crossOriginIsolated ?? null }),

@@ -11,7 +11,6 @@
 //           (default: ten minutes natively, one minute in the worklet)
 // --quick   fewer repetitions (a smoke run)
 // --out     where to write the results (default bench/results.json)
-// --simd    build the wasm with +simd128 (separate target dir and bench/.work/pkg-simd)
 // --only frontend
 //           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
@@ -39,7 +38,6 @@ function parseArgs(argv) {
     else if (a === '--corpus') o.corpus = resolve(argv[++i]);
     else if (a === '--long') o.long = true;
     else if (a === '--quick') o.quick = true;
-    else if (a === '--simd') o.simd = true;
     else if (a === '--out') o.out = resolve(argv[++i]);
     else if (a === '--only') {
       o.only = argv[++i];
@@ -192,11 +190,11 @@ function training(opts) {
 
 // ---- browser ------------------------------------------------------------------------------
 
-const pkgDir = (opts) => (opts.simd ? 'bench/.work/pkg-simd' : 'bench/.work/pkg');
+const PKG_DIR = 'bench/.work/pkg';
 
 function sizes(opts) {
   const modelPath = opts.model;
-  const wasm = readFileSync(join(repo, pkgDir(opts), 'lipsync_hmm_bg.wasm'));
+  const wasm = readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm'));
   const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
   if (modelPath) {
     const model = readFileSync(modelPath);
@@ -207,15 +205,15 @@ function sizes(opts) {
 }
 
 function buildWasm(opts) {
-  step(`wasm build (wasm-pack${opts.simd ? ', +simd128' : ''}, into ${pkgDir(opts)})`);
-  const simdEnv = opts.simd ? { RUSTFLAGS: '-C target-feature=+simd128', CARGO_TARGET_DIR: join(repo, 'target/simd') } : {};
-  run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', pkgDir(opts), '--no-typescript', '--release'], { env: simdEnv });
+  // .cargo/config.toml turns on simd128 for wasm32, as for the app's build.
+  step(`wasm build (wasm-pack, into ${PKG_DIR})`);
+  run('wasm-pack', ['--log-level', 'warn', 'build', '--target', 'web', '--out-dir', PKG_DIR, '--no-typescript', '--release']);
 }
 
 /** Headless Chromium on the bench page; `body(page)` runs the measurements. */
 async function withBenchPage(opts, body) {
   const { chromium } = await import('@playwright/test');
-  const server = await startServer(repo, pkgDir(opts));
+  const server = await startServer(repo, PKG_DIR);
   const browserApp = await chromium.launch({
     executablePath: '/usr/bin/chromium',
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required', '--enable-precise-memory-info'],
@@ -245,7 +243,7 @@ async function browser(opts, inputs) {
   const speech = readWav16(join(work, 'speech48.wav'));
   // Imported only now: it loads the wasm glue that the build above has just written.
   const { nodeWasmBench } = await import('./node-wasm.mjs');
-  const nodeWasm = opts.simd ? null : nodeWasmBench({ repo, work, samples: speech.samples, rate: speech.rate, runs: opts.quick ? 2 : 5, frontEndRuns: frontEndRuns(opts) });
+  const nodeWasm = nodeWasmBench({ repo, work, samples: speech.samples, rate: speech.rate, runs: opts.quick ? 2 : 5, frontEndRuns: frontEndRuns(opts) });
 
   step('browser: headless Chromium');
   return withBenchPage(opts, async (page) => {
@@ -278,11 +276,11 @@ async function frontEndOnly(opts, haveModel) {
   step('front end in wasm, Node (same V8, process CPU time)');
   const speech = readWav16(join(work, 'speech48.wav'));
   const { nodeFrontEndBench } = await import('./node-wasm.mjs');
-  const node = opts.simd ? null : nodeFrontEndBench({ work, samples: speech.samples, rate: speech.rate, modelBytes, runs });
+  const node = nodeFrontEndBench({ work, samples: speech.samples, rate: speech.rate, modelBytes, runs });
   step('front end in wasm, headless Chromium Worker');
   const chromium = await withBenchPage(opts, (page) => page.evaluate((c) => window.runFrontEndBench(c), { runs, withModel: haveModel }));
   load.after = loadavg();
-  const section = frontEndSection({ native: nativeOut, node, chromium, simd: Boolean(opts.simd), loadAverage: load });
+  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load });
   const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
   results.frontEnd = section;
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
@@ -312,12 +310,12 @@ async function main() {
   if (!opts.skip.has('browser') && haveModel) {
     results.browser = await browser(opts, inputs);
     results.sizes = sizes(opts);
-    results.sizes.simd128 = Boolean(opts.simd);
+    results.sizes.simd128 = true;
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
   if (results.native || results.browser) {
-    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, simd: Boolean(opts.simd), loadAverage: load });
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load });
   }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);

@@ -7,9 +7,10 @@
 //! (only additions and comparisons), so native and wasm agree bit for bit.
 
 mod baum_welch;
+mod lanes;
 mod model;
 mod viterbi;
 
 pub use baum_welch::{log_likelihood, train, TrainReport, TrainSettings};
 pub use model::{DiscreteHmm, HmmError, HMM_STATES};
-pub use viterbi::{viterbi_log, LogHmm};
+pub use viterbi::{viterbi_log, LogHmm, ViterbiState, ViterbiTables};

@@ -4,6 +4,7 @@
 //! CRC-32 of the payload `u32`. The payload is a postcard-encoded [`StoredModel`]: the [`Model`]
 //! with its emission tables quantised to 8 bits (see `docs/model-format.md`).
 
+use super::units::transpose_emissions;
 use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
 use crate::face::FaceShape;
 use crate::features::FrontEndConfig;
@@ -146,10 +147,13 @@ pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, Mode
                 symbols: g.symbols as u16,
                 log_stay: g.log_stay.clone(),
                 log_move: g.log_move.clone(),
-                emissions: if quantise_emissions {
-                    quantise(&g.log_emit)
-                } else {
-                    StoredEmissions::Exact(g.log_emit.clone())
+                emissions: {
+                    let state_major = transpose_emissions(&g.log_emit, g.symbols, false);
+                    if quantise_emissions {
+                        quantise(&state_major)
+                    } else {
+                        StoredEmissions::Exact(state_major)
+                    }
                 },
             })
             .collect(),
@@ -232,7 +236,11 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
                     symbols: g.symbols as usize,
                     log_stay: g.log_stay.clone(),
                     log_move: g.log_move.clone(),
-                    log_emit: dequantise(&g.emissions),
+                    log_emit: transpose_emissions(
+                        &dequantise(&g.emissions),
+                        g.symbols as usize,
+                        true,
+                    ),
                 })
                 .collect(),
             must_end_in_last: stored.must_end_in_last,

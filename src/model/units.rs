@@ -1,6 +1,9 @@
 //! HMM tables of all units, laid out for fast scoring.
 
-use crate::hmm::{viterbi_log, HMM_STATES};
+use crate::hmm::{ViterbiState, ViterbiTables, HMM_STATES};
+
+/// Feature groups, each with its own codebook and HMMs.
+const GROUPS: usize = crate::features::GROUP_DIMS.len();
 use serde::{Deserialize, Serialize};
 
 /// Face frames in a sequence (the paper's 5).
@@ -36,8 +39,35 @@ pub struct GroupTable {
     pub log_stay: Vec<f32>,
     /// `[unit][state]` log forward transition.
     pub log_move: Vec<f32>,
-    /// `[unit][state][symbol]` log emission.
+    /// `[unit][symbol][state]` log emission: symbol-major, so that scoring reads one
+    /// observation's four state emissions at once (the file stores `[unit][state][symbol]`).
     pub log_emit: Vec<f32>,
+}
+
+/// Reorders each unit's emission block between `[state][symbol]` (`to_symbol_major`) and
+/// `[symbol][state]` (the reverse); a partial last block is dropped (validation reports it).
+pub(crate) fn transpose_emissions(
+    values: &[f32],
+    symbols: usize,
+    to_symbol_major: bool,
+) -> Vec<f32> {
+    let block = HMM_STATES * symbols;
+    if block == 0 {
+        return Vec::new();
+    }
+    let mut out = Vec::with_capacity(values.len());
+    for unit in values.chunks_exact(block) {
+        if to_symbol_major {
+            out.extend(
+                (0..symbols).flat_map(|o| (0..HMM_STATES).map(move |s| unit[s * symbols + o])),
+            );
+        } else {
+            out.extend(
+                (0..HMM_STATES).flat_map(|s| (0..symbols).map(move |o| unit[o * HMM_STATES + s])),
+            );
+        }
+    }
+    out
 }
 
 impl GroupTable {
@@ -67,30 +97,25 @@ impl GroupTable {
         Ok(())
     }
 
-    /// Viterbi log-probability of unit `unit` on the symbols `obs`.
-    #[inline]
-    pub fn score(
-        &self,
-        unit: usize,
-        must_end_in_last: bool,
-        obs: impl IntoIterator<Item = u8>,
-    ) -> f32 {
+    /// The tables of unit `unit` (all `-inf` when the index is outside the table).
+    #[inline(always)]
+    fn unit_tables(&self, unit: usize) -> ViterbiTables<'_> {
+        const NONE: [f32; HMM_STATES] = [f32::NEG_INFINITY; HMM_STATES];
         let t = unit * HMM_STATES;
-        let stay: &[f32; HMM_STATES] = self.log_stay[t..t + HMM_STATES]
-            .try_into()
-            .unwrap_or(&[0.0; HMM_STATES]);
-        let mv: &[f32; HMM_STATES] = self.log_move[t..t + HMM_STATES]
-            .try_into()
-            .unwrap_or(&[0.0; HMM_STATES]);
-        let e = t * self.symbols;
-        viterbi_log(
-            stay,
-            mv,
-            &self.log_emit[e..e + HMM_STATES * self.symbols],
-            self.symbols,
-            must_end_in_last,
-            obs,
-        )
+        let stay = self
+            .log_stay
+            .get(t..t + HMM_STATES)
+            .and_then(|s| s.try_into().ok());
+        let mv = self
+            .log_move
+            .get(t..t + HMM_STATES)
+            .and_then(|s| s.try_into().ok());
+        let block = HMM_STATES * self.symbols;
+        let emit = self
+            .log_emit
+            .get(unit * block..(unit + 1) * block)
+            .unwrap_or(&[]);
+        ViterbiTables::new(stay.unwrap_or(&NONE), mv.unwrap_or(&NONE), emit)
     }
 }
 
@@ -105,11 +130,27 @@ pub struct UnitTables {
 
 impl UnitTables {
     /// Unit score: the sum over groups of the Viterbi log-probabilities (the paper's product).
+    /// The groups' recursions are stepped side by side: five independent chains instead of one
+    /// after the other.
     #[inline]
-    pub fn score(&self, unit: usize, obs: &[[u8; 5]]) -> f32 {
+    pub fn score(&self, unit: usize, obs: &[[u8; GROUPS]]) -> f32 {
+        let Some((first, rest)) = obs.split_first() else {
+            return f32::NEG_INFINITY;
+        };
+        let Ok(groups) = <&[GroupTable; GROUPS]>::try_from(self.groups.as_slice()) else {
+            return f32::NEG_INFINITY;
+        };
+        let tables: [ViterbiTables; GROUPS] = core::array::from_fn(|g| groups[g].unit_tables(unit));
+        let mut states: [ViterbiState; GROUPS] =
+            core::array::from_fn(|g| ViterbiState::start(&tables[g], first[g]));
+        for o in rest {
+            for g in 0..GROUPS {
+                states[g].step(&tables[g], o[g]);
+            }
+        }
         let mut total = 0.0f32;
-        for (g, table) in self.groups.iter().enumerate() {
-            total += table.score(unit, self.must_end_in_last, obs.iter().map(|o| o[g]));
+        for state in states {
+            total += state.finish(self.must_end_in_last);
         }
         total
     }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the wasm package into web/pkg/ when a Rust source, Cargo.toml or Cargo.lock is newer
+# Builds the wasm package into web/pkg/ when a Rust source, Cargo.toml, Cargo.lock or .cargo/ is newer
 # than the last build (or with --force).
 #
 # wasm-opt stays off (Cargo.toml: [package.metadata.wasm-pack.profile.release] wasm-opt = false):
@@ -15,7 +15,7 @@ stale_inputs() {
     echo "(no previous build)"
     return
   }
-  (cd "$REPO_ROOT" && find src Cargo.toml Cargo.lock -newer "$stamp" -type f | head -n 3)
+  (cd "$REPO_ROOT" && find src Cargo.toml Cargo.lock .cargo -newer "$stamp" -type f | head -n 3)
 }
 
 step "WebAssembly package (web/pkg)"
