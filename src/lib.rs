@@ -7,7 +7,7 @@
 //! real-time and offline ([`decoding`]) -> smoothing ([`smoothing`]) -> refinement from context ([`refine`], beyond the paper) -> face shapes ([`face`]),
 //! stored in the model file ([`model`]); results are written by [`output`] and scored by
 //! [`eval`]. The bindings sit on top: the command line ([`cli`], native only) and the
-//! WebAssembly adapter ([`wasm`]).
+//! WebAssembly adapter ([`wasm`]). [`kernels`] holds the numeric kernels the stages share.
 
 pub mod audio;
 pub mod corpus;
@@ -16,6 +16,7 @@ pub mod eval;
 pub mod face;
 pub mod features;
 pub mod hmm;
+pub mod kernels;
 pub mod model;
 pub mod output;
 pub mod quantise;

@@ -13,6 +13,7 @@ use super::fft::RealPowerSpectrum;
 use super::filterbank::{cepstral_matrix, FilterBank};
 use super::timing::FrameTiming;
 use super::{RawFrame, RAW_DIMS};
+use crate::kernels::dot;
 
 /// Windows for this many distinct centre phases are kept (standard rates need at most 4).
 const CACHED_PHASES: usize = 8;
@@ -25,6 +26,8 @@ struct WindowCache {
     phases: Vec<u64>,
     weights: Vec<f32>,
     inverse_power: Vec<f32>,
+    /// `sum w` of each cached window, for the weighted mean.
+    sums: Vec<f32>,
     scratch: Vec<f32>,
 }
 
@@ -38,37 +41,52 @@ impl WindowCache {
             phases: Vec::with_capacity(CACHED_PHASES),
             weights: vec![0.0; CACHED_PHASES * len],
             inverse_power: Vec::with_capacity(CACHED_PHASES),
+            sums: Vec::with_capacity(CACHED_PHASES),
             scratch: vec![0.0; len],
         }
     }
 
-    /// The window for a centre `phase` samples after the buffer's sample `reach`, and
-    /// `1 / sum w^2`.
-    fn get(&mut self, phase: f64) -> (&[f32], f32) {
+    /// The window for a centre `phase` samples after the buffer's sample `reach`, with its
+    /// [`WindowSums`].
+    fn get(&mut self, phase: f64) -> (&[f32], WindowSums) {
         let key = phase.to_bits();
         if let Some(i) = self.phases.iter().position(|&p| p == key) {
             return (
                 &self.weights[i * self.len..(i + 1) * self.len],
-                self.inverse_power[i],
+                WindowSums {
+                    inverse_power: self.inverse_power[i],
+                    sum: self.sums[i],
+                },
             );
         }
         let (half_width, reach) = (self.half_width, self.reach);
         if self.phases.len() < CACHED_PHASES {
             let i = self.phases.len();
             let slot = &mut self.weights[i * self.len..(i + 1) * self.len];
-            let inverse = fill_window(slot, half_width, reach, phase);
+            let sums = fill_window(slot, half_width, reach, phase);
             self.phases.push(key);
-            self.inverse_power.push(inverse);
-            (slot, inverse)
+            self.inverse_power.push(sums.inverse_power);
+            self.sums.push(sums.sum);
+            (slot, sums)
         } else {
-            let inverse = fill_window(&mut self.scratch, half_width, reach, phase);
-            (&self.scratch, inverse)
+            let sums = fill_window(&mut self.scratch, half_width, reach, phase);
+            (&self.scratch, sums)
         }
     }
 }
 
-/// Writes the Hamming window into `out` and returns `1 / sum w^2`.
-fn fill_window(out: &mut [f32], half_width: f64, reach: f64, phase: f64) -> f32 {
+/// What a window's frames are normalised by.
+#[derive(Clone, Copy)]
+struct WindowSums {
+    /// `1 / sum w^2`.
+    inverse_power: f32,
+    /// `sum w`.
+    sum: f32,
+}
+
+/// Writes the Hamming window into `out`.
+fn fill_window(out: &mut [f32], half_width: f64, reach: f64, phase: f64) -> WindowSums {
+    let mut sum = 0.0f32;
     let mut power = 0.0f64;
     for (j, w) in out.iter_mut().enumerate() {
         let t = j as f64 - reach - phase;
@@ -78,9 +96,13 @@ fn fill_window(out: &mut [f32], half_width: f64, reach: f64, phase: f64) -> f32 
             0.0
         };
         *w = value as f32;
+        sum += *w;
         power += f64::from(*w) * f64::from(*w);
     }
-    (1.0 / power) as f32
+    WindowSums {
+        inverse_power: (1.0 / power) as f32,
+        sum,
+    }
 }
 
 /// Reusable state for analysing frames at one sample rate; allocates only in `new`.
@@ -146,17 +168,13 @@ impl FrameAnalyser {
     /// [`FrameTiming::window_end`] of the frame, whose centre has the given
     /// [`FrameTiming::phase`].
     pub fn analyse(&mut self, samples: &[f32], phase: f64) -> RawFrame {
-        let (window, inverse_power) = self.windows.get(phase);
+        let (window, sums) = self.windows.get(phase);
+        let inverse_power = sums.inverse_power;
         // The window-weighted mean is removed first, so the windowed frame has no DC: a DC
         // offset (cheap converters, some microphones) would otherwise count as energy in every
         // frame, and pauses would look voiced.
-        let (mut weighted, mut weight) = (0.0f32, 0.0f32);
-        for (&x, &w) in samples.iter().zip(window) {
-            weighted += x * w;
-            weight += w;
-        }
-        let mean = if self.remove_dc && weight > 0.0 {
-            weighted / weight
+        let mean = if self.remove_dc && sums.sum > 0.0 {
+            dot(samples, window) / sums.sum
         } else {
             0.0
         };
@@ -169,18 +187,9 @@ impl FrameAnalyser {
             .compute_bins(&self.frame, &mut self.power, self.used_bins);
         let used = self.used_bins;
 
-        let mut energy = 0.0f32;
-        for (&p, &w) in self.power[..used]
-            .iter()
-            .zip(&self.bank.energy_weights[..used])
-        {
-            energy += p * w;
-        }
+        let energy = dot(&self.power[..used], &self.bank.energy_weights[..used]);
         for (log_mel, band) in self.log_mel.iter_mut().zip(&self.bank.bands) {
-            let mut sum = 0.0f32;
-            for (&p, &w) in self.power[band.first_bin..].iter().zip(&band.weights) {
-                sum += p * w;
-            }
+            let sum = dot(&self.power[band.first_bin..], &band.weights);
             *log_mel = safe_log(sum * inverse_power, self.floor);
         }
 
@@ -188,11 +197,7 @@ impl FrameAnalyser {
         raw[0] = safe_log(energy * inverse_power, self.floor);
         let bands = self.log_mel.len();
         for (c, row) in raw[1..].iter_mut().zip(self.cepstra.chunks_exact(bands)) {
-            let mut sum = 0.0f32;
-            for (&m, &d) in self.log_mel.iter().zip(row) {
-                sum += m * d;
-            }
-            *c = sum;
+            *c = dot(&self.log_mel, row);
         }
         raw
     }

@@ -7,7 +7,6 @@
 //! (only additions and comparisons), so native and wasm agree bit for bit.
 
 mod baum_welch;
-mod lanes;
 mod model;
 mod viterbi;
 

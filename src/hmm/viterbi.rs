@@ -1,7 +1,7 @@
 //! Viterbi scoring in the log domain, on compact f32 tables.
 
-use super::lanes::Lanes;
 use super::model::{DiscreteHmm, HMM_STATES};
+use crate::kernels::Lanes;
 use serde::{Deserialize, Serialize};
 
 /// A discrete left-right HMM as log-probability tables, ready for scoring.
@@ -123,14 +123,11 @@ impl ViterbiState {
     /// One more observation `o`.
     #[inline(always)]
     pub fn step(&mut self, tables: &ViterbiTables, o: u8) {
-        let stayed = self.0.add(tables.stay);
-        let entered = self
-            .0
-            .shift_up(Lanes::new([f32::NEG_INFINITY; 4]))
-            .add(tables.enter_move);
+        let stayed = self.0 + tables.stay;
+        let entered = self.0.shift_up(Lanes::splat(f32::NEG_INFINITY)) + tables.enter_move;
         // Not `f32::max`: in wasm32 it is a call to `fmaxf` (NaN rules); the tables hold no NaN,
         // so a comparison gives the same value.
-        self.0 = stayed.max_prefer_self(entered).add(tables.row(o));
+        self.0 = stayed.max_prefer_self(entered) + tables.row(o);
     }
 
     /// Best-path log-probability: of the last state when paths must end there, else of any.

@@ -19,6 +19,7 @@ pub use streaming::StreamingRefiner;
 use crate::decoding::{FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::features::{FeatureFrame, FEATURE_DIMS};
+use crate::kernels::dot;
 use serde::{Deserialize, Serialize};
 
 /// Mean feature vector of one face frame (its four acoustic frames).
@@ -201,27 +202,6 @@ impl Refiner {
             }
         }
     }
-}
-
-/// Dot product with four running sums: independent chains the CPU overlaps (a single chain
-/// waits on every add), in a fixed order so native and wasm give the same bits.
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut s = [0.0f32; 4];
-    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f32 = a4
-        .remainder()
-        .iter()
-        .zip(b4.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in a4.zip(b4) {
-        s[0] += x[0] * y[0];
-        s[1] += x[1] * y[1];
-        s[2] += x[2] * y[2];
-        s[3] += x[3] * y[3];
-    }
-    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// Mean features of face frame `j` (acoustic frames `4j..4j+3`); frames past the end repeat the
