@@ -25,8 +25,8 @@ pub struct RefineSettings {
     pub realtime: RefineContext,
     /// Principal components of the offline refiner's residual.
     pub components: usize,
-    /// Principal components of the real-time refiner's residual (fewer: it runs in the
-    /// AudioWorklet for every face).
+    /// Principal components of the real-time refiner's residual (it runs in the AudioWorklet
+    /// for every face: 48 with 15 / 8 faces of past cost about 0.01 ms per face there).
     pub realtime_components: usize,
     /// Ridge penalty on standardised inputs.
     pub lambda: f64,
@@ -42,13 +42,13 @@ impl Default for RefineSettings {
                 decoded_future: 8,
             },
             realtime: RefineContext {
-                features_past: 10,
+                features_past: 15,
                 features_future: 0,
-                decoded_past: 6,
+                decoded_past: 8,
                 decoded_future: 0,
             },
             components: 24,
-            realtime_components: 12,
+            realtime_components: 48,
             lambda: 10.0,
         }
     }
