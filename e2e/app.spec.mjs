@@ -292,6 +292,18 @@ test('a non-audio file shows an error and the page keeps working', async ({ page
   await openWav(page);
 });
 
+test('a browser without WebAssembly SIMD is told so, not sent to rebuild', async ({ page }) => {
+  // The engine is built with simd128; pretend the browser predates it.
+  await page.addInitScript(() => {
+    const validate = WebAssembly.validate.bind(WebAssembly);
+    WebAssembly.validate = (bytes) => (bytes.length < 64 ? false : validate(bytes));
+  });
+  await page.goto('/');
+  await expect(page.locator('#status')).toHaveText(/lacks WebAssembly SIMD .*Chrome 91/, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  await expect(page.locator('#status')).not.toHaveText(/npm start/);
+});
+
 test('a corrupt model shows an error; the microphone and meter still work', async ({ page }) => {
   const problems = watchConsole(page);
   await page.route('**/models/default.lsm', async (route) => {

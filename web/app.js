@@ -3,7 +3,7 @@
 // meter, the lip-height plot and the status lines. All engine access goes through lipsync.js.
 
 import {
-  compileEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, loadModel,
+  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, loadModel,
   OfflineSynthesizer, SHAPE_LENGTH,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
@@ -428,7 +428,8 @@ async function main() {
   try {
     wasmModule = await compileEngine();
   } catch (err) {
-    reportError(`Could not load the WebAssembly module: ${err.message}. Run "npm start" to build it.`);
+    const hint = supportsEngine() ? ' Run "npm start" to build it.' : '';
+    reportError(`Could not load the WebAssembly module: ${err.message}.${hint}`);
     return;
   }
   el.mic.disabled = false;

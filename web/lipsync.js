@@ -15,11 +15,27 @@ const HEADER = 7;
 const DEFAULT_WASM_URL = new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url);
 const modules = new Map();
 
+// The smallest module using a SIMD instruction (a function returning i32x4.splat(0)): the
+// engine is built with wasm simd128, and a browser without it would otherwise fail with an
+// opaque CompileError.
+const SIMD_PROBE = new Uint8Array([
+  0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00, 0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7b,
+  0x03, 0x02, 0x01, 0x00, 0x0a, 0x08, 0x01, 0x06, 0x00, 0x41, 0x00, 0xfd, 0x11, 0x0b,
+]);
+
+/** Whether this browser runs WebAssembly SIMD, which the engine needs. */
+export function supportsEngine() {
+  return typeof WebAssembly === 'object' && WebAssembly.validate(SIMD_PROBE);
+}
+
 /** Compiles the engine's wasm module once per URL (streaming when served as application/wasm). */
 export function compileEngine(url = DEFAULT_WASM_URL) {
   const key = String(url);
   if (!modules.has(key)) {
     const compiled = (async () => {
+      if (!supportsEngine()) {
+        throw new Error('this browser lacks WebAssembly SIMD (it needs Chrome 91, Firefox 89, Safari 16.4 or later)');
+      }
       const response = await fetch(url);
       if (!response.ok) throw new Error(`could not load ${url}: HTTP ${response.status}`);
       if (response.headers.get('Content-Type') === 'application/wasm') return WebAssembly.compileStreaming(response);
