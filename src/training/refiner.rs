@@ -25,8 +25,9 @@ pub struct RefineSettings {
     pub realtime: RefineContext,
     /// Principal components of the offline refiner's residual.
     pub components: usize,
-    /// Principal components of the real-time refiner's residual (it runs in the AudioWorklet
-    /// for every face: 48 with 15 / 8 faces of past cost about 0.01 ms per face there).
+    /// Principal components of the real-time refiner's residual. It runs in the AudioWorklet
+    /// for every face, and more past context delays the onset: 48 components with 15 / 8 faces
+    /// gave r 0.818 on GRID but opened the mouth 8 ms later and cost 0.01 ms per face.
     pub realtime_components: usize,
     /// Ridge penalty on standardised inputs.
     pub lambda: f64,
@@ -42,13 +43,13 @@ impl Default for RefineSettings {
                 decoded_future: 8,
             },
             realtime: RefineContext {
-                features_past: 15,
+                features_past: 10,
                 features_future: 0,
-                decoded_past: 8,
+                decoded_past: 6,
                 decoded_future: 0,
             },
             components: 24,
-            realtime_components: 48,
+            realtime_components: 24,
             lambda: 10.0,
         }
     }
