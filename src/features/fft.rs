@@ -170,9 +170,7 @@ impl Stage {
                 let at = (r - 1) * q + j;
                 let w_re = Lanes::load(&self.twiddle_re[at..]);
                 let w_im = Lanes::load(&self.twiddle_im[at..]);
-                let (x_re, x_im) = (v_re[r], v_im[r]);
-                v_re[r] = x_re * w_re - x_im * w_im;
-                v_im[r] = x_re * w_im + x_im * w_re;
+                (v_re[r], v_im[r]) = complex_mul(v_re[r], v_im[r], w_re, w_im);
             }
             let (y_re, y_im) = butterfly4(v_re, v_im);
             let base = (j / span) * span * 4 + j % span;
@@ -213,8 +211,7 @@ impl Stage {
                 } else {
                     let at = (r - 1) * q + j;
                     let (w_re, w_im) = (load(&self.twiddle_re, at), load(&self.twiddle_im, at));
-                    v_re[r] = x_re * w_re - x_im * w_im;
-                    v_im[r] = x_re * w_im + x_im * w_re;
+                    (v_re[r], v_im[r]) = complex_mul(x_re, x_im, w_re, w_im);
                 }
             }
             let (y_re, y_im) = if self.radix == 4 {
@@ -246,6 +243,12 @@ impl Stage {
             j += 4;
         }
     }
+}
+
+/// `(x_re + i x_im) (w_re + i w_im)`, lane by lane.
+#[inline(always)]
+fn complex_mul(x_re: Lanes, x_im: Lanes, w_re: Lanes, w_im: Lanes) -> (Lanes, Lanes) {
+    (x_re * w_re - x_im * w_im, x_re * w_im + x_im * w_re)
 }
 
 /// The forward 4-point DFT of `v`, as real and imaginary lanes.
