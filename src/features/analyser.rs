@@ -25,9 +25,7 @@ struct WindowCache {
     len: usize,
     phases: Vec<u64>,
     weights: Vec<f32>,
-    inverse_power: Vec<f32>,
-    /// `sum w` of each cached window, for the weighted mean.
-    sums: Vec<f32>,
+    sums: Vec<WindowSums>,
     scratch: Vec<f32>,
 }
 
@@ -40,7 +38,6 @@ impl WindowCache {
             len,
             phases: Vec::with_capacity(CACHED_PHASES),
             weights: vec![0.0; CACHED_PHASES * len],
-            inverse_power: Vec::with_capacity(CACHED_PHASES),
             sums: Vec::with_capacity(CACHED_PHASES),
             scratch: vec![0.0; len],
         }
@@ -53,10 +50,7 @@ impl WindowCache {
         if let Some(i) = self.phases.iter().position(|&p| p == key) {
             return (
                 &self.weights[i * self.len..(i + 1) * self.len],
-                WindowSums {
-                    inverse_power: self.inverse_power[i],
-                    sum: self.sums[i],
-                },
+                self.sums[i],
             );
         }
         let (half_width, reach) = (self.half_width, self.reach);
@@ -65,8 +59,7 @@ impl WindowCache {
             let slot = &mut self.weights[i * self.len..(i + 1) * self.len];
             let sums = fill_window(slot, half_width, reach, phase);
             self.phases.push(key);
-            self.inverse_power.push(sums.inverse_power);
-            self.sums.push(sums.sum);
+            self.sums.push(sums);
             (slot, sums)
         } else {
             let sums = fill_window(&mut self.scratch, half_width, reach, phase);

@@ -6,8 +6,6 @@
 //! lanes are a wasm `v128` (built with `simd128`) or a plain array (native, where LLVM
 //! vectorises it on its own, and wasm without `simd128`).
 
-use core::ops::{Add, Mul, Sub};
-
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod imp {
     use core::arch::wasm32::{
@@ -53,18 +51,6 @@ mod imp {
             }
         }
 
-        pub(super) fn add(self, other: Self) -> Self {
-            Self(f32x4_add(self.0, other.0))
-        }
-
-        pub(super) fn sub(self, other: Self) -> Self {
-            Self(f32x4_sub(self.0, other.0))
-        }
-
-        pub(super) fn mul(self, other: Self) -> Self {
-            Self(f32x4_mul(self.0, other.0))
-        }
-
         /// `[fill0, a0, a1, a2]`: lane `s` gets lane `s - 1`.
         #[inline(always)]
         pub fn shift_up(self, fill: Self) -> Self {
@@ -102,6 +88,30 @@ mod imp {
                 f32x4_extract_lane::<2>(self.0),
                 f32x4_extract_lane::<3>(self.0),
             ]
+        }
+    }
+
+    impl core::ops::Add for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn add(self, other: Self) -> Self {
+            Self(f32x4_add(self.0, other.0))
+        }
+    }
+
+    impl core::ops::Sub for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn sub(self, other: Self) -> Self {
+            Self(f32x4_sub(self.0, other.0))
+        }
+    }
+
+    impl core::ops::Mul for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn mul(self, other: Self) -> Self {
+            Self(f32x4_mul(self.0, other.0))
         }
     }
 }
@@ -144,21 +154,6 @@ mod imp {
             }
         }
 
-        #[inline(always)]
-        pub(super) fn add(self, other: Self) -> Self {
-            Self(core::array::from_fn(|i| self.0[i] + other.0[i]))
-        }
-
-        #[inline(always)]
-        pub(super) fn sub(self, other: Self) -> Self {
-            Self(core::array::from_fn(|i| self.0[i] - other.0[i]))
-        }
-
-        #[inline(always)]
-        pub(super) fn mul(self, other: Self) -> Self {
-            Self(core::array::from_fn(|i| self.0[i] * other.0[i]))
-        }
-
         /// `[fill0, a0, a1, a2]`: lane `s` gets lane `s - 1`.
         #[inline(always)]
         pub fn shift_up(self, fill: Self) -> Self {
@@ -189,33 +184,33 @@ mod imp {
             self.0
         }
     }
+
+    impl core::ops::Add for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn add(self, other: Self) -> Self {
+            Self(core::array::from_fn(|i| self.0[i] + other.0[i]))
+        }
+    }
+
+    impl core::ops::Sub for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn sub(self, other: Self) -> Self {
+            Self(core::array::from_fn(|i| self.0[i] - other.0[i]))
+        }
+    }
+
+    impl core::ops::Mul for Lanes {
+        type Output = Self;
+        #[inline(always)]
+        fn mul(self, other: Self) -> Self {
+            Self(core::array::from_fn(|i| self.0[i] * other.0[i]))
+        }
+    }
 }
 
 pub use imp::Lanes;
-
-impl Add for Lanes {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, other: Self) -> Self {
-        Lanes::add(self, other)
-    }
-}
-
-impl Sub for Lanes {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, other: Self) -> Self {
-        Lanes::sub(self, other)
-    }
-}
-
-impl Mul for Lanes {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, other: Self) -> Self {
-        Lanes::mul(self, other)
-    }
-}
 
 #[cfg(test)]
 mod tests {

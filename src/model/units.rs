@@ -1,9 +1,7 @@
 //! HMM tables of all units, laid out for fast scoring.
 
+use super::GROUPS;
 use crate::hmm::{ViterbiState, ViterbiTables, HMM_STATES};
-
-/// Feature groups, each with its own codebook and HMMs.
-const GROUPS: usize = crate::features::GROUP_DIMS.len();
 use serde::{Deserialize, Serialize};
 
 /// Face frames in a sequence (the paper's 5).
