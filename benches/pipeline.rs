@@ -24,7 +24,7 @@ use lipsync_hmm::audio::{decode_file, Audio};
 use lipsync_hmm::decoding::offline::{decode_symbols, encode, face_symbols, voiced_faces};
 use lipsync_hmm::decoding::RealtimeOptions;
 use lipsync_hmm::decoding::{
-    realtime, synthesize, DecodeSettings, FaceFrame, RealtimeSynth, FRAMES_PER_FACE,
+    realtime, synthesize, DecodeSettings, FaceKind, LiveFace, RealtimeSynth, FRAMES_PER_FACE,
 };
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::{analyse, StreamingFrontEnd};
@@ -139,7 +139,8 @@ struct Row {
     extra: Vec<(&'static str, f64)>,
 }
 
-/// Per-face cost of the live path: the time of the quanta between two faces, over the whole
+/// Per-face cost of the live path: the time of the quanta between two 40 ms decisions (the
+/// provisional faces between them included, when the options make them), over the whole
 /// recording, as (mean, p99, max) in microseconds.
 fn realtime_face_costs(
     clock: CpuClock,
@@ -153,8 +154,8 @@ fn realtime_face_costs(
     for block in samples.chunks(QUANTUM) {
         let mut faces = 0usize;
         let start = clock.now(origin);
-        synth.push(block, &mut |f: &FaceFrame| {
-            faces += 1;
+        synth.push_live(block, &mut |f: &LiveFace| {
+            faces += usize::from(f.kind == FaceKind::Decision);
             black_box(f);
         });
         pending += clock.now(origin).saturating_sub(start);
@@ -260,6 +261,10 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
         smoothing: smoothing.clone(),
         ..RealtimeOptions::live()
     };
+    let live_decisions = RealtimeOptions {
+        fine_grid: false,
+        ..live.clone()
+    };
     for (key, label, options) in [
         (
             "realtime_step",
@@ -267,8 +272,13 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
             paper,
         ),
         (
+            "realtime_step_live_decisions",
+            "real-time step as in the worklet, 40 ms decisions only",
+            live_decisions,
+        ),
+        (
             "realtime_step_live",
-            "real-time step as in the worklet (soft, low latency)",
+            "real-time step as in the worklet (soft, low latency, 10 ms grid)",
             live,
         ),
     ] {

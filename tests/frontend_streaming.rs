@@ -222,8 +222,9 @@ fn adaptive_mode_follows_a_change_of_level() {
     assert!(frames
         .iter()
         .all(|f| f.features.iter().all(|x| x.is_finite())));
-    assert!(frames[..200].iter().all(|f| f.calibrating));
-    assert!(frames[200..].iter().all(|f| !f.calibrating));
+    // The adaptive mode has no warm-up: nothing is provisional, nothing muted.
+    assert!(frames.iter().all(|f| !f.calibrating && !f.muted));
+    assert_eq!(front.calibration_progress(), 1.0);
 }
 
 #[test]

@@ -5,7 +5,9 @@
 #[path = "common/counting_alloc.rs"]
 mod counting_alloc;
 
-use lipsync_hmm::decoding::{realtime, FaceFrame, RealtimeOptions, RealtimeSynth};
+use lipsync_hmm::decoding::{
+    realtime, FaceFrame, FaceKind, LiveFace, RealtimeOptions, RealtimeSynth,
+};
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::Normalisation;
 use lipsync_hmm::model::from_bytes;
@@ -58,6 +60,47 @@ fn realtime_synthesis_allocates_nothing_per_quantum() {
             );
             assert!(faces >= 70, "only {faces} faces from 3 s");
             assert_eq!(last as usize + 1, faces);
+        }
+    }
+}
+
+#[test]
+fn the_live_stream_with_provisional_faces_allocates_nothing_per_quantum() {
+    let model = from_bytes(include_bytes!("../models/default.lsm")).expect("default model");
+    assert!(
+        model.provisional.is_some() && model.priors.is_some(),
+        "the default model has provisional-face maps and stream priors"
+    );
+    let rate = 48_000;
+    let samples = speech_like(rate, 3.0, 3);
+    for norm in [
+        realtime::adaptive(),
+        Normalisation::Calibrate { seconds: 1.0 },
+        Normalisation::WaitingCalibration { seconds: 1.0 },
+    ] {
+        for early in [true, false] {
+            let options = RealtimeOptions {
+                early_faces: early,
+                ..RealtimeOptions::live()
+            };
+            let mut synth =
+                RealtimeSynth::new(model.clone(), rate, norm.clone(), options).expect("synth");
+            let (mut decisions, mut provisional) = (0usize, 0usize);
+            let n = counting_alloc::allocations_in(|| {
+                for block in samples.chunks(128) {
+                    synth.push_live(block, &mut |f: &LiveFace| match f.kind {
+                        FaceKind::Decision => decisions += 1,
+                        FaceKind::Provisional => provisional += 1,
+                    });
+                }
+                synth.reset();
+            });
+            assert_eq!(n, 0, "{n} allocations ({norm:?}, early faces {early})");
+            assert!(decisions >= 70, "only {decisions} decisions from 3 s");
+            assert!(
+                provisional + 3 >= 3 * decisions,
+                "{provisional} provisional faces"
+            );
         }
     }
 }

@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use lipsync_hmm::decoding::{realtime, FaceFrame, RealtimeOptions, RealtimeSynth};
+use lipsync_hmm::decoding::{realtime, LiveFace, RealtimeOptions, RealtimeSynth};
 use lipsync_hmm::model::{from_bytes, Model};
 
 const RATE: u32 = 48_000;
@@ -108,7 +108,8 @@ fn burst_train(burst: &[f32], lead: &[f32]) -> (Vec<f32>, Vec<Burst>) {
     (out, bursts)
 }
 
-/// Inner lip height after every quantum (the latest face's, 0 before the first).
+/// Inner lip height after every quantum (the latest face's of the live stream, provisional
+/// faces included when the options make them; 0 before the first).
 fn trace(model: &Model, options: RealtimeOptions, samples: &[f32]) -> Vec<f32> {
     let mut synth = RealtimeSynth::new(model.clone(), RATE, realtime::adaptive(), options)
         .expect("synthesiser for the default model");
@@ -116,7 +117,9 @@ fn trace(model: &Model, options: RealtimeOptions, samples: &[f32]) -> Vec<f32> {
     samples
         .chunks_exact(QUANTUM)
         .map(|block| {
-            synth.push(block, &mut |f: &FaceFrame| opening = f.shape.lip_height());
+            synth.push_live(block, &mut |f: &LiveFace| {
+                opening = f.face.shape.lip_height()
+            });
             opening
         })
         .collect()
@@ -222,9 +225,23 @@ fn aah_bursts_open_the_mouth_quickly() {
         "worklet options, paper decoder",
         RealtimeOptions::recommended(),
     );
+    let decisions = measure(
+        "worklet options, low latency, decisions only",
+        RealtimeOptions {
+            fine_grid: false,
+            ..RealtimeOptions::live()
+        },
+    );
     let low = measure(
-        "worklet options, low latency (the worklet)",
+        "worklet options, 10 ms grid (the worklet)",
         RealtimeOptions::live(),
+    );
+    // Provisional faces show the opening before its first decision.
+    assert!(
+        low.1 <= decisions.1,
+        "onset {:.1} ms with the 10 ms grid vs {:.1} ms",
+        low.1,
+        decisions.1
     );
     // Early faces save the 20 ms delta lookahead on every face.
     assert!(
@@ -239,7 +256,7 @@ fn aah_bursts_open_the_mouth_quickly() {
         low.0,
         paper.0
     );
-    assert!(low.1 <= 75.0, "low-latency onset lag {:.1} ms", low.1);
+    assert!(low.1 <= 50.0, "10 ms grid onset lag {:.1} ms", low.1);
 
     let hard = RealtimeOptions {
         soft_temperature: None,

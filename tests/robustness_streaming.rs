@@ -127,6 +127,8 @@ proptest! {
                     log_energy: batch.raw[k][0],
                     voiced: batch.voiced[k],
                     calibrating: false,
+                    muted: false,
+                    preview: false,
                 };
                 decoder.push(model, &frame)
             })

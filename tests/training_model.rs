@@ -362,11 +362,19 @@ fn realtime_gives_25_faces_per_second_whatever_the_block_size() {
     let n = odd.len().min(frames.len());
     assert!(n + 3 >= frames.len());
     assert_eq!(&odd[..n], &frames[..n]);
+    // The paper's calibration waits: its period shows the closed mouth.
+    let waiting = run(Normalisation::WaitingCalibration { seconds: 1.0 });
+    assert_eq!(waiting.len(), truth.len());
+    assert!(
+        waiting[..25].iter().all(|x| x.source == Source::Silence),
+        "a waiting calibration shows the closed mouth"
+    );
+    // The default calibration decodes meanwhile, from the model's stream priors.
     let calibrated = run(Normalisation::Calibrate { seconds: 1.0 });
     assert_eq!(calibrated.len(), truth.len());
     assert!(
-        calibrated[..20].iter().all(|x| x.source == Source::Silence),
-        "calibration period shows the closed mouth"
+        calibrated[..25].iter().any(|x| x.source != Source::Silence),
+        "the calibration period already decodes speech"
     );
 }
 
@@ -480,21 +488,37 @@ fn the_streaming_refiner_equals_the_refiner_over_the_whole_track() {
 }
 
 #[test]
-fn version_1_model_files_still_load() {
+fn version_1_and_2_model_files_still_load() {
     let f = fixture();
     assert_eq!(f.model.refiners, Default::default());
-    // A version-1 file is a version-2 one without the refiners (two zero bytes at the end).
-    let b = &f.bytes;
+    assert!(
+        f.model.priors.is_some(),
+        "training computes the stream priors"
+    );
+    // Older files lack the newest fields: version 2 the priors and the provisional faces (two
+    // `None`s, two zero bytes at the end), version 1 the refiners as well (two more).
+    let mut old = f.model.clone();
+    old.priors = None;
+    old.provisional = None;
+    let b = to_bytes(&old, true).unwrap();
     let len = u32::from_le_bytes([b[6], b[7], b[8], b[9]]) as usize;
-    let payload = &b[10..10 + len - 2];
-    assert_eq!(&b[10 + len - 2..10 + len], &[0, 0]);
-    let mut v1 = Vec::new();
-    v1.extend_from_slice(&b[..4]);
-    v1.extend_from_slice(&1u16.to_le_bytes());
-    v1.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    v1.extend_from_slice(payload);
-    v1.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
-    assert_eq!(from_bytes(&v1).unwrap(), from_bytes(b).unwrap());
+    assert_eq!(&b[10 + len - 4..10 + len], &[0, 0, 0, 0]);
+    for (version, missing) in [(1u16, 4), (2, 2)] {
+        let payload = &b[10..10 + len - missing];
+        let mut file = Vec::new();
+        file.extend_from_slice(&b[..4]);
+        file.extend_from_slice(&version.to_le_bytes());
+        file.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        file.extend_from_slice(payload);
+        file.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        assert_eq!(
+            from_bytes(&file).unwrap(),
+            from_bytes(&b).unwrap(),
+            "version {version}"
+        );
+    }
+    // And the current version keeps the priors.
+    assert_eq!(from_bytes(&f.bytes).unwrap().priors, f.model.priors);
 }
 
 #[test]

@@ -11,6 +11,10 @@ export const FACE_SECONDS = 0.04;
 export const SOURCES = ['silence', 'sequence', 'state'];
 /** Numbers before the shape in a face record. */
 const HEADER = 7;
+/** Numbers after the shape in a face record: audio_end_ms, kind. */
+const TRAILER = 2;
+/** Values of the `grid` option of createLipSync. */
+const GRIDS = ['fine', 'face'];
 
 const DEFAULT_WASM_URL = new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url);
 const modules = new Map();
@@ -54,11 +58,18 @@ export async function loadModel(url) {
   return new Uint8Array(await response.arrayBuffer());
 }
 
-/** One face record (a Float32Array slice) as an object; `shape` is a copy of its 54 numbers. */
+/**
+ * One face record (a Float32Array slice) as an object; `shape` is a copy of its 54 numbers.
+ * `time` is the start of the face's 40 ms, `audioEnd` (seconds) the end of the audio it has
+ * heard, `final` false for a provisional face between two 40 ms decisions (live only).
+ */
 export function faceFromRecord(record, offset = 0) {
+  const tail = offset + HEADER + SHAPE_LENGTH;
   return {
     index: record[offset],
     time: record[offset] * FACE_SECONDS,
+    audioEnd: record[tail] / 1000,
+    final: record[tail + 1] === 0,
     lipHeight: record[offset + 1],
     lipWidth: record[offset + 2],
     source: SOURCES[record[offset + 3]] ?? 'silence',
@@ -70,7 +81,7 @@ export function faceFromRecord(record, offset = 0) {
 }
 
 /** All faces of a flat track of records. */
-export function facesFromTrack(flat, stride = HEADER + SHAPE_LENGTH) {
+export function facesFromTrack(flat, stride = HEADER + SHAPE_LENGTH + TRAILER) {
   const faces = [];
   for (let offset = 0; offset + stride <= flat.length; offset += stride) faces.push(faceFromRecord(flat, offset));
   return faces;
@@ -85,7 +96,12 @@ export class LipSyncNode {
     this.node = node;
     this.info = info;
     this.epoch = 0;
-    /** Called with each face: {index, time, contextTime, lipHeight, ..., shape, calibration}. */
+    /**
+     * Called with each face: {index, time, audioEnd, final, contextTime, lipHeight, ..., shape,
+     * calibration}. `time` = `audioEnd`: the stream time (seconds) at which the audio the face
+     * has heard ends. With the default `grid: 'fine'` a provisional face (`final` false) comes
+     * every 10 ms between the 40 ms decisions (`final` true, the 25 fps track).
+     */
     this.onface = null;
     /** Called with batches of 10 ms RMS levels: (first, levels, count). */
     this.onlevels = null;
@@ -100,6 +116,7 @@ export class LipSyncNode {
     if (data.type === 'face') {
       if (data.epoch !== this.epoch || !this.onface) return;
       const face = faceFromRecord(data.record);
+      face.time = face.audioEnd;
       face.contextTime = data.contextTime;
       face.calibration = data.calibration;
       this.onface(face);
@@ -144,13 +161,16 @@ export class LipSyncNode {
 /**
  * Creates live lip sync in `audioContext`. `model`: the .lsm bytes (Uint8Array or ArrayBuffer),
  * or null for the level meter only. Rejects with the model's own message if it is not usable.
+ * `grid`: 'fine' (default) delivers a face every 10 ms (provisional faces between the 40 ms
+ * decisions), 'face' the 40 ms decisions only.
  *
  * @param {BaseAudioContext} audioContext
  * @param {{model: Uint8Array|ArrayBuffer|null, calibrateSeconds?: number, smooth?: boolean,
- *          wasmModule?: WebAssembly.Module}} options
+ *          grid?: 'fine'|'face', wasmModule?: WebAssembly.Module}} options
  * @returns {Promise<LipSyncNode>}
  */
-export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, wasmModule } = {}) {
+export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, grid = 'fine', wasmModule } = {}) {
+  if (!GRIDS.includes(grid)) throw new TypeError(`createLipSync: grid must be 'fine' or 'face', not ${JSON.stringify(grid)}`);
   const module = wasmModule ?? (await compileEngine());
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
   const bytes = model ? new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength) : null;
@@ -161,7 +181,7 @@ export async function createLipSync(audioContext, { model, calibrateSeconds = 0,
     channelCount: 1,
     channelCountMode: 'explicit',
     channelInterpretation: 'speakers',
-    processorOptions: { module, model: bytes ? bytes.slice() : null, calibrateSeconds, smooth },
+    processorOptions: { module, model: bytes ? bytes.slice() : null, calibrateSeconds, smooth, grid },
   });
   const info = await new Promise((resolve, reject) => {
     let modelError = null;

@@ -53,6 +53,18 @@ pub struct EvalArgs {
     /// Offline: move the voicing threshold by this many dB (negative = more voice).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     threshold_offset: f32,
+    /// Score the training split's clips instead of the held-out ones, for tuning decoder
+    /// settings without looking at the held-out split (the model has seen these clips, so
+    /// figures run high; compare settings, not models). Baselines are skipped.
+    #[arg(long)]
+    tune_on_train: bool,
+    /// Real time: voiced frames after which a stream's own means weigh as much as the model's
+    /// stream priors (overrides the model's value; for tuning).
+    #[arg(long, value_name = "FRAMES")]
+    prior_weight: Option<f32>,
+    /// Score the real-time rows only (warm and cold; no offline modes, no baselines).
+    #[arg(long)]
+    realtime_only: bool,
     /// Print every clip's scores.
     #[arg(long)]
     per_clip: bool,
@@ -75,10 +87,29 @@ fn keep_language(clips: Vec<Clip>, filter: &Option<String>) -> Vec<Clip> {
 }
 
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
-    let model = read_model(&args.model)?;
-    let (test, _) = load_split(&args.corpus, Split::Test)?;
+    let mut model = read_model(&args.model)?;
+    if let Some(weight) = args.prior_weight {
+        let Some(priors) = model.priors.as_mut() else {
+            return Err(CliError::Message(format!(
+                "--prior-weight: {} has no stream priors (model format 2 or older; retrain it)",
+                args.model.display()
+            )));
+        };
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(CliError::Message(format!(
+                "--prior-weight must be a number >= 0, got {weight}"
+            )));
+        }
+        priors.weight_frames = weight;
+    }
+    let scored = if args.tune_on_train {
+        Split::Train
+    } else {
+        Split::Test
+    };
+    let (test, _) = load_split(&args.corpus, scored)?;
     let test = keep_language(test, &args.language);
-    let train = if args.no_baselines {
+    let train = if args.no_baselines || args.tune_on_train || args.realtime_only {
         Vec::new()
     } else {
         let dirs = if args.train_corpus.is_empty() {
@@ -90,7 +121,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     };
     let settings = EvalSettings {
         realtime_normalisation: args.adaptive.then(crate::decoding::realtime::adaptive),
-        skip_baselines: args.no_baselines,
+        skip_baselines: args.no_baselines || args.tune_on_train,
         realtime_low_latency: args.low_latency,
         realtime_hangover_faces: args.hangover,
         soft_temperature: super::synth_cmd::soft(args.soft),
@@ -98,6 +129,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         bridge_faces: args.bridge,
         threshold_offset_db: args.threshold_offset,
         refine: !args.no_refine,
+        realtime_only: args.realtime_only,
         ..EvalSettings::default()
     };
     let mut settings = settings;
@@ -147,6 +179,11 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             s.mode, s.lip_height_r, s.lip_width_r, s.rmse, s.sources[0], s.sources[1], s.sources[2]
         );
     }
+    let cold = &report.cold_start;
+    println!(
+        "cold start: first voiced face {:.1} ms after the first voiced frame (median; p90 {:.1}, max {:.1}); {} clips never voiced",
+        cold.median_ms, cold.p90_ms, cold.max_ms, cold.never_voiced
+    );
     if let Some(p) = &args.out {
         let json =
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;

@@ -41,9 +41,19 @@ pub struct SynthArgs {
     /// Offline search: the paper's bounded level building or the exact search.
     #[arg(long, value_enum, default_value = "exact")]
     search: Search,
-    /// Real time: calibrate on the first SECONDS of input (the paper); default adaptive means.
+    /// Real time: calibrate the means and the silence threshold on the first SECONDS of input,
+    /// the face moving meanwhile (from the model's stream priors); default adaptive means.
     #[arg(long, value_name = "SECONDS")]
     calibrate: Option<f32>,
+    /// Real time: the paper's calibration, which waits: the first SECONDS of input calibrate
+    /// and the mouth stays closed until they are over.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        requires = "realtime",
+        conflicts_with = "calibrate"
+    )]
+    calibrate_wait: Option<f32>,
     /// Real time with the live worklet's low-latency options (faces decoded without waiting for
     /// the delta lookahead) instead of the paper's decoder.
     #[arg(long, requires = "realtime")]
@@ -92,9 +102,10 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
         SmoothingSettings::default()
     };
     if args.realtime {
-        let norm = match args.calibrate {
-            Some(seconds) => Normalisation::Calibrate { seconds },
-            None => crate::decoding::realtime::adaptive(),
+        let norm = match (args.calibrate, args.calibrate_wait) {
+            (Some(seconds), _) => Normalisation::Calibrate { seconds },
+            (None, Some(seconds)) => Normalisation::WaitingCalibration { seconds },
+            (None, None) => crate::decoding::realtime::adaptive(),
         };
         run_realtime(&model, &audio.samples, audio.sample_rate, norm, {
             let options = RealtimeOptions {

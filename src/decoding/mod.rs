@@ -5,63 +5,21 @@
 //! building or an exact dynamic programme; [`realtime`] runs one line of one frame every 40 ms;
 //! [`offline`] runs a whole recording.
 
+pub mod fine;
 pub mod offline;
 pub mod process_path;
 pub mod realtime;
 pub mod search;
 
-use crate::face::FaceShape;
+pub use crate::face::{FaceFrame, Source, FRAMES_PER_FACE};
 use serde::{Deserialize, Serialize};
 
+pub use fine::{FaceKind, LiveFace, ProvisionalInputs};
 pub use offline::{synthesize, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
 pub use realtime::{
     run_realtime, run_realtime_with_features, RealtimeDecoder, RealtimeOptions, RealtimeSynth,
 };
-
-/// Which model produced a face frame (the symbols of the paper's Figure 3B).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Source {
-    /// A silent frame: the closed-mouth shape.
-    Silence,
-    /// Frame `position` (0-based) of face sequence `sequence`.
-    Sequence {
-        /// Sequence number.
-        sequence: u16,
-        /// Position inside the sequence, 0..5.
-        position: u8,
-    },
-    /// Face state `state`.
-    State {
-        /// State number.
-        state: u16,
-    },
-}
-
-impl Source {
-    /// Short name: `silence`, `sequence` or `state`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Source::Silence => "silence",
-            Source::Sequence { .. } => "sequence",
-            Source::State { .. } => "state",
-        }
-    }
-}
-
-/// One synthesised face frame (40 ms).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FaceFrame {
-    /// Frame number; the frame covers audio `[40 * index, 40 * index + 40)` ms.
-    pub index: u64,
-    /// The face shape after smoothing.
-    pub shape: FaceShape,
-    /// Where the shape came from.
-    pub source: Source,
-    /// Log-probability of the line that produced the frame, divided by the line's length
-    /// (0 for silent frames).
-    pub log_prob: f32,
-}
 
 /// How face states compete on lines longer than one frame (an open point of the paper).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,6 +123,3 @@ impl DecodeSettings {
 
 /// Soft-output temperature used by the command line and the web app unless told otherwise.
 pub const DEFAULT_SOFT_TEMPERATURE: f32 = 0.3;
-
-/// Acoustic frames per face frame (10 ms frames, 40 ms faces).
-pub const FRAMES_PER_FACE: usize = 4;

@@ -1,5 +1,6 @@
 //! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
 
+use super::fine::{FaceKind, FineGrid, LiveFace, ProvisionalInputs};
 use super::offline::encode;
 use super::process_path::{
     best_onset_start, continuation_score, decide_scored, soft_shapes_onset, soft_shapes_scored,
@@ -49,6 +50,12 @@ pub struct RealtimeOptions {
     /// Beyond the paper: correct each smoothed face with the model's real-time refiner
     /// (`crate::refine`, past context only), when it has one. `false` = paper.
     pub refine: bool,
+    /// Beyond the paper, for the live path: between decisions, a provisional face after every
+    /// 10 ms frame ([`RealtimeSynth::push_live`], `decoding::fine`), from the model's
+    /// provisional-face maps when it has them and `refine` is on (else the last decision
+    /// held). Decisions are unchanged. With `early_faces` the front end previews every frame
+    /// ([`StreamingFrontEnd::set_previews`]). `false` = decisions only.
+    pub fine_grid: bool,
 }
 
 impl Default for RealtimeOptions {
@@ -63,6 +70,7 @@ impl Default for RealtimeOptions {
             early_faces: false,
             hangover_faces: 0,
             refine: false,
+            fine_grid: false,
         }
     }
 }
@@ -82,9 +90,12 @@ impl RealtimeOptions {
     }
 
     /// What the microphone demo runs (`LiveSynth`): [`recommended`](Self::recommended) with
-    /// [`low_latency`](Self::low_latency).
+    /// [`low_latency`](Self::low_latency) and the [`fine_grid`](Self::fine_grid).
     pub fn live() -> Self {
-        Self::recommended().low_latency()
+        Self {
+            fine_grid: true,
+            ..Self::recommended().low_latency()
+        }
     }
 
     /// The live path's low-latency settings (the worklet's): [`early_faces`](Self::early_faces)
@@ -121,6 +132,11 @@ pub struct RealtimeDecoder {
     /// Mean features of the last face returned.
     last_features: FaceFeatures,
     refiner: Option<StreamingRefiner>,
+    /// Provisional faces between decisions, when the options ask for them.
+    fine: Option<FineGrid>,
+    /// Frames come as previews first (early faces with the fine grid): only previews give
+    /// provisional faces.
+    previews: bool,
 }
 
 impl RealtimeDecoder {
@@ -156,6 +172,11 @@ impl RealtimeDecoder {
                 .clone()
                 .filter(|_| options.refine)
                 .and_then(StreamingRefiner::new),
+            fine: options.fine_grid.then(|| {
+                let maps = model.provisional.clone().filter(|_| options.refine);
+                FineGrid::new(maps, model.silence_shape)
+            }),
+            previews: options.fine_grid && options.early_faces,
         }
     }
 
@@ -177,16 +198,23 @@ impl RealtimeDecoder {
         if let Some(r) = &mut self.refiner {
             r.reset();
         }
+        if let Some(f) = &mut self.fine {
+            f.reset();
+        }
     }
 
-    /// Feeds one 10 ms feature frame; every fourth returns a face.
+    /// Feeds one 10 ms feature frame; every fourth returns a face (the decision). Previews
+    /// ([`StreamFrame::preview`]) are left to [`push_live`](Self::push_live).
     pub fn push(&mut self, model: &Model, frame: &StreamFrame) -> Option<FaceFrame> {
+        if frame.preview {
+            return None;
+        }
         self.window[self.filled] = encode(model, &frame.features);
         for (s, v) in self.face_sum.iter_mut().zip(frame.features.iter()) {
             *s += v;
         }
         self.filled += 1;
-        if frame.voiced && !frame.calibrating {
+        if frame.voiced && !frame.muted {
             self.voiced += 1;
             self.first_voiced = self.first_voiced.min(self.filled - 1);
         }
@@ -281,12 +309,39 @@ impl RealtimeDecoder {
         if let Some(r) = &mut self.refiner {
             r.push(&self.last_features, source, &mut shape);
         }
-        Some(FaceFrame {
+        let face = FaceFrame {
             index,
             shape,
             source,
             log_prob,
-        })
+        };
+        if let Some(f) = &mut self.fine {
+            f.decided(&face, &self.last_features);
+        }
+        Some(face)
+    }
+
+    /// [`push`](Self::push) for the live stream: the decision every fourth frame and, with
+    /// [`RealtimeOptions::fine_grid`], a provisional face after each frame in between.
+    pub fn push_live(
+        &mut self,
+        model: &Model,
+        frame: &StreamFrame,
+    ) -> Option<(FaceFrame, FaceKind)> {
+        if let Some(face) = self.push(model, frame) {
+            return Some((face, FaceKind::Decision));
+        }
+        let fine = self.fine.as_mut()?;
+        if frame.preview != self.previews {
+            return None;
+        }
+        let face = fine.heard(frame, frame.voiced && !frame.muted, self.next_index);
+        Some((face, FaceKind::Provisional))
+    }
+
+    /// What the last provisional face was estimated from (`None` without the fine grid).
+    pub fn provisional_inputs(&self) -> Option<&ProvisionalInputs> {
+        self.fine.as_ref().map(FineGrid::inputs)
     }
 }
 
@@ -297,26 +352,41 @@ pub struct RealtimeSynth {
     model: Model,
     frontend: StreamingFrontEnd,
     decoder: RealtimeDecoder,
+    /// From the end of the step of the frame that completes a face to the end of the audio it
+    /// has heard, in ms.
+    heard_past_step_ms: f64,
 }
 
 impl RealtimeSynth {
     /// A real-time synthesiser for input at `sample_rate` with the given normalisation
-    /// (calibration, adaptive or fixed means and threshold).
+    /// (calibration, adaptive or fixed means and threshold). The model's stream priors, when it
+    /// has them, are what the calibrating and adaptive modes assume before speech.
     pub fn new(
         model: Model,
         sample_rate: u32,
         normalisation: Normalisation,
         options: RealtimeOptions,
     ) -> Result<Self, FeatureError> {
-        let mut frontend = StreamingFrontEnd::new(sample_rate, &model.frontend, normalisation)?;
-        if options.early_faces {
+        let mut frontend = StreamingFrontEnd::with_priors(
+            sample_rate,
+            &model.frontend,
+            normalisation,
+            model.priors.clone(),
+        )?;
+        let cfg = &model.frontend;
+        let heard_past_step_ms = if options.early_faces {
             frontend.set_emit_groups(FRAMES_PER_FACE);
-        }
+            frontend.set_previews(options.fine_grid);
+            0.5 * f64::from(cfg.window_ms - cfg.frame_ms)
+        } else {
+            f64::from(frontend.latency_ms())
+        };
         let decoder = RealtimeDecoder::new(&model, options);
         Ok(Self {
             model,
             frontend,
             decoder,
+            heard_past_step_ms,
         })
     }
 
@@ -346,6 +416,39 @@ impl RealtimeSynth {
         self.frontend.push(samples, &mut |frame: &StreamFrame| {
             if let Some(face) = decoder.push(model, frame) {
                 sink(&face, decoder.last_face_features());
+            }
+        });
+    }
+
+    /// Pushes samples; `sink` receives every live face in order: the decisions and, with
+    /// [`RealtimeOptions::fine_grid`], the provisional faces between them. Allocates nothing.
+    pub fn push_live(&mut self, samples: &[f32], sink: &mut impl FnMut(&LiveFace)) {
+        self.push_live_with_inputs(samples, &mut |face, _| sink(face));
+    }
+
+    /// [`push_live`](Self::push_live), `sink` also receiving what each provisional face was
+    /// estimated from (to fit the provisional-face maps on exactly what they will see).
+    pub fn push_live_with_inputs(
+        &mut self,
+        samples: &[f32],
+        sink: &mut impl FnMut(&LiveFace, Option<&ProvisionalInputs>),
+    ) {
+        let model = &self.model;
+        let decoder = &mut self.decoder;
+        let frame_ms = f64::from(model.frontend.frame_ms);
+        let heard_past_step_ms = self.heard_past_step_ms;
+        self.frontend.push(samples, &mut |frame: &StreamFrame| {
+            if let Some((face, kind)) = decoder.push_live(model, frame) {
+                let live = LiveFace {
+                    face,
+                    kind,
+                    audio_end_ms: (frame.index + 1) as f64 * frame_ms + heard_past_step_ms,
+                };
+                let inputs = match kind {
+                    FaceKind::Provisional => decoder.provisional_inputs(),
+                    FaceKind::Decision => None,
+                };
+                sink(&live, inputs);
             }
         });
     }

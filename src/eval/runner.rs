@@ -4,8 +4,10 @@ use super::baselines::{EnergyBaseline, NearestBaseline, RidgeBaseline};
 use super::metrics::{score_clip, ClipScore, ModeSummary};
 use crate::corpus::Clip;
 use crate::decoding::{
-    run_realtime, synthesize, DecodeSettings, RealtimeOptions, SearchKind, Source, SynthError,
+    run_realtime, synthesize, DecodeSettings, FaceKind, LiveFace, RealtimeOptions, RealtimeSynth,
+    SearchKind, Source, SynthError,
 };
+use crate::face::FaceFrame;
 use crate::face::FaceShape;
 use crate::features::{self, FeatureError, Normalisation};
 use crate::model::Model;
@@ -22,8 +24,12 @@ pub enum EvalMode {
     PaperOffline,
     /// Offline, exact search.
     ExactOffline,
-    /// Real time (R = 1, one level, previous-face smoothing).
+    /// Real time (R = 1, one level, previous-face smoothing), warm: normalised as calibrated
+    /// on another clip of the speaker (or as `EvalSettings::realtime_normalisation` says).
     Realtime,
+    /// Real time on each clip played alone from a cold start, as a user gets it: adaptive
+    /// means from the model's stream priors, nothing heard before the clip.
+    RealtimeCold,
     /// Baseline: energy -> shape.
     Energy,
     /// Baseline: frame-wise nearest neighbour.
@@ -36,10 +42,11 @@ pub enum EvalMode {
 
 impl EvalMode {
     /// Every mode, in report order.
-    pub const ALL: [EvalMode; 7] = [
+    pub const ALL: [EvalMode; 8] = [
         EvalMode::PaperOffline,
         EvalMode::ExactOffline,
         EvalMode::Realtime,
+        EvalMode::RealtimeCold,
         EvalMode::Energy,
         EvalMode::Nearest,
         EvalMode::Ridge,
@@ -52,6 +59,7 @@ impl EvalMode {
             EvalMode::PaperOffline => "paper-offline",
             EvalMode::ExactOffline => "exact-offline",
             EvalMode::Realtime => "real-time",
+            EvalMode::RealtimeCold => "real-time-cold",
             EvalMode::Energy => "baseline-energy",
             EvalMode::Nearest => "baseline-nearest",
             EvalMode::Ridge => "baseline-ridge",
@@ -90,6 +98,8 @@ pub struct EvalSettings {
     pub realtime_hangover_faces: usize,
     /// Correct the faces with the model's refiners, when it has them.
     pub refine: bool,
+    /// Score the real-time rows only (no offline modes, no baselines).
+    pub realtime_only: bool,
 }
 
 impl Default for EvalSettings {
@@ -108,6 +118,7 @@ impl Default for EvalSettings {
             realtime_low_latency: false,
             realtime_hangover_faces: 0,
             refine: false,
+            realtime_only: false,
         }
     }
 }
@@ -141,6 +152,41 @@ pub struct EvalReport {
     pub summary: Vec<ModeSummary>,
     /// Per-clip scores per mode.
     pub clips: Vec<(String, Vec<ClipScore>)>,
+    /// How soon the cold real-time stream shows voice.
+    pub cold_start: ColdStart,
+}
+
+/// The real-time decoder on each clip alone from a cold start: from the end of the first
+/// voiced acoustic frame (the clip's own offline analysis) to the end of the audio heard by
+/// the first voiced 40 ms decision.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ColdStart {
+    /// Median over the clips that got a voiced face, in ms.
+    pub median_ms: f64,
+    /// 90th percentile, in ms.
+    pub p90_ms: f64,
+    /// Largest, in ms.
+    pub max_ms: f64,
+    /// Clips with voice whose cold stream showed none.
+    pub never_voiced: usize,
+}
+
+impl ColdStart {
+    fn of(lags: &[Option<f64>]) -> Self {
+        let mut v: Vec<f64> = lags.iter().flatten().copied().collect();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            v.get(((v.len() as f64 - 1.0) * q).round().max(0.0) as usize)
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
+        Self {
+            median_ms: at(0.5),
+            p90_ms: at(0.9),
+            max_ms: at(1.0),
+            never_voiced: lags.iter().filter(|l| l.is_none()).count(),
+        }
+    }
 }
 
 /// Scores `model` on `test` clips in every mode, and baselines fitted on `train` clips.
@@ -177,7 +223,12 @@ pub fn evaluate(
                 .collect::<Vec<_>>(),
         )
     };
-    for mode in [EvalMode::PaperOffline, EvalMode::ExactOffline] {
+    let offline_modes: &[EvalMode] = if settings.realtime_only {
+        &[]
+    } else {
+        &[EvalMode::PaperOffline, EvalMode::ExactOffline]
+    };
+    for &mode in offline_modes {
         let decode = DecodeSettings {
             search: if mode == EvalMode::PaperOffline {
                 SearchKind::Paper
@@ -213,7 +264,7 @@ pub fn evaluate(
             .collect::<Result<_, EvalError>>()?;
         per_mode.push((mode, scores));
     }
-    let rt_scores: Vec<ClipScore> = (0..test.len())
+    let warm: Vec<ClipScore> = (0..test.len())
         .into_par_iter()
         .map(|i| {
             let c = &test[i];
@@ -221,27 +272,31 @@ pub fn evaluate(
                 Some(n) => n.clone(),
                 None => calibration_from(test, i, &model.frontend)?,
             };
-            let options = RealtimeOptions {
-                smoothing: settings.realtime_smoothing.clone(),
-                voiced_min: settings.voiced_min,
-                soft_temperature: settings.soft_temperature,
-                hangover_faces: settings.realtime_hangover_faces,
-                refine: settings.refine,
-                ..RealtimeOptions::default()
-            };
-            let options = if settings.realtime_low_latency {
-                options.low_latency()
-            } else {
-                options
-            };
-            let frames = run_realtime(model, &c.audio.samples, c.audio.sample_rate, norm, options)?;
+            let frames = run_realtime(
+                model,
+                &c.audio.samples,
+                c.audio.sample_rate,
+                norm,
+                realtime_options(settings),
+            )?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok(score(i, &shapes, Some(&sources)))
         })
         .collect::<Result<_, EvalError>>()?;
-    per_mode.push((EvalMode::Realtime, rt_scores));
-    if !settings.skip_baselines && !train.is_empty() {
+    per_mode.push((EvalMode::Realtime, warm));
+    let cold: Vec<(ClipScore, Option<f64>)> = (0..test.len())
+        .into_par_iter()
+        .map(|i| {
+            let (frames, lag) = cold_start(model, &test[i], realtime_options(settings))?;
+            let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
+            let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
+            Ok((score(i, &shapes, Some(&sources)), lag))
+        })
+        .collect::<Result<_, EvalError>>()?;
+    let (cold_scores, lags): (Vec<ClipScore>, Vec<Option<f64>>) = cold.into_iter().unzip();
+    per_mode.push((EvalMode::RealtimeCold, cold_scores));
+    if !settings.skip_baselines && !settings.realtime_only && !train.is_empty() {
         let train_prep: Vec<PreparedClip> = train
             .par_iter()
             .map(|c| prepare_clip(c, &prep_settings))
@@ -274,7 +329,79 @@ pub fn evaluate(
             .into_iter()
             .map(|(m, s)| (m.name().to_string(), s))
             .collect(),
+        cold_start: ColdStart::of(&lags),
     })
+}
+
+/// Clip `clip` played alone into a fresh real-time synthesiser (adaptive means from the
+/// model's priors), as `run_realtime` does: its decisions, and the lag of the first voiced one
+/// after the clip's first voiced frame (`None` when the stream never voiced; `Some(0)` for a
+/// clip without voice).
+fn cold_start(
+    model: &Model,
+    clip: &Clip,
+    options: RealtimeOptions,
+) -> Result<(Vec<FaceFrame>, Option<f64>), EvalError> {
+    let (samples, rate) = (&clip.audio.samples, clip.audio.sample_rate);
+    let faces =
+        (samples.len() as u64 * crate::face::FACE_FPS as u64).div_ceil(rate.max(1) as u64) as usize;
+    let mut synth = RealtimeSynth::new(
+        model.clone(),
+        rate,
+        crate::decoding::realtime::adaptive(),
+        RealtimeOptions {
+            fine_grid: false,
+            ..options
+        },
+    )?;
+    let mut live: Vec<LiveFace> = Vec::with_capacity(faces + 4);
+    let mut push = |synth: &mut RealtimeSynth, block: &[f32]| {
+        synth.push_live(block, &mut |f: &LiveFace| {
+            if f.kind == FaceKind::Decision {
+                live.push(*f);
+            }
+        });
+        live.len()
+    };
+    for block in samples.chunks(128) {
+        push(&mut synth, block);
+    }
+    // Trailing silence flushes the front end's lookahead, as in `run_realtime`.
+    let flush = [0.0f32; 128];
+    for _ in 0..64 {
+        if push(&mut synth, &flush) >= faces {
+            break;
+        }
+    }
+    live.truncate(faces);
+    let analysis = features::analyse(samples, rate, &model.frontend)?;
+    let lag = match analysis.voiced.iter().position(|&v| v) {
+        None => Some(0.0),
+        Some(k) => {
+            let voice_ms = (k + 1) as f64 * f64::from(model.frontend.frame_ms);
+            live.iter()
+                .find(|f| f.face.source != Source::Silence)
+                .map(|f| f.audio_end_ms - voice_ms)
+        }
+    };
+    Ok((live.into_iter().map(|f| f.face).collect(), lag))
+}
+
+/// The real-time decoder's options for `settings` (warm and cold rows alike).
+fn realtime_options(settings: &EvalSettings) -> RealtimeOptions {
+    let options = RealtimeOptions {
+        smoothing: settings.realtime_smoothing.clone(),
+        voiced_min: settings.voiced_min,
+        soft_temperature: settings.soft_temperature,
+        hangover_faces: settings.realtime_hangover_faces,
+        refine: settings.refine,
+        ..RealtimeOptions::default()
+    };
+    if settings.realtime_low_latency {
+        options.low_latency()
+    } else {
+        options
+    }
 }
 
 /// Fixed normalisation measured on the previous test clip of the same speaker (wrapping around),

@@ -6,6 +6,9 @@
 
 use serde::{Deserialize, Serialize};
 
+mod frame;
+pub use frame::{FaceFrame, Source, FRAMES_PER_FACE};
+
 /// Face frames per second (PAL video, as in the paper).
 pub const FACE_FPS: u32 = 25;
 /// Duration of one face frame in milliseconds.

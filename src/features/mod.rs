@@ -16,6 +16,7 @@ mod error;
 mod fft;
 mod filterbank;
 mod normalise;
+mod priors;
 mod silence;
 mod streaming;
 pub mod synthetic;
@@ -28,8 +29,10 @@ pub use deltas::{expand, DeltaKernel};
 pub use error::{FeatureError, MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
 pub use filterbank::{hz_to_mel, mel_to_hz};
 pub use normalise::{compute_means, subtract, Normalisation};
+pub use priors::{StreamPriors, DEFAULT_PRIOR_WEIGHT_FRAMES};
 pub use silence::{
     db_to_log_energy, log_energy_to_db, silence_threshold, EnergyHistogram, FadingHistogram,
+    LoneMode,
 };
 pub use streaming::{StreamFrame, StreamingFrontEnd};
 pub use timing::{frame_count, FrameTiming};

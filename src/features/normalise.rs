@@ -17,16 +17,24 @@ pub enum Normalisation {
         /// Silence threshold on log energy.
         threshold: f32,
     },
-    /// The paper's real-time mode: the first `seconds` of input give the threshold and the means,
-    /// computed exactly as the batch analysis would on those frames. Until then frames are
-    /// flagged `calibrating` and normalised with provisional running values.
+    /// The first `seconds` of input give the threshold and the means, computed exactly as the
+    /// batch analysis would on those frames. Until then frames are flagged `calibrating` and
+    /// normalised with provisional values (the stream's running means blended with the model's
+    /// [`StreamPriors`](super::StreamPriors)); the decoder already decodes them.
     Calibrate {
         /// Length of the calibration period.
         seconds: f32,
     },
+    /// The paper's real-time mode: as [`Calibrate`](Self::Calibrate), but the calibration
+    /// frames are also flagged `muted` and the decoders show the closed mouth until it ends.
+    WaitingCalibration {
+        /// Length of the calibration period.
+        seconds: f32,
+    },
     /// No calibration: running means (exponential, after a plain average for the first
-    /// `time_constant_s`) and a threshold from an energy histogram that fades with the same time
-    /// constant.
+    /// `time_constant_s`, blended with the model's priors while few voiced frames are in) and a
+    /// threshold from an energy histogram that fades with the same time constant. Nothing is
+    /// provisional: frames are decoded from the first one.
     Adaptive {
         /// Time constant of the running means and of the fading histogram, in seconds.
         time_constant_s: f32,
@@ -53,6 +61,9 @@ impl Normalisation {
             }
             Normalisation::Calibrate { seconds } if !(0.1..=600.0).contains(&seconds) => {
                 Err(bad("Normalisation::Calibrate::seconds", seconds))
+            }
+            Normalisation::WaitingCalibration { seconds } if !(0.1..=600.0).contains(&seconds) => {
+                Err(bad("Normalisation::WaitingCalibration::seconds", seconds))
             }
             Normalisation::Adaptive { time_constant_s }
                 if !(0.1..=600.0).contains(&time_constant_s) =>

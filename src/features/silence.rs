@@ -109,13 +109,24 @@ impl EnergyHistogram {
     }
 
     fn threshold_db(&mut self) -> f32 {
+        self.threshold_db_with(LoneMode::ByLevel)
+    }
+
+    fn threshold_db_with(&mut self, lone: LoneMode) -> f32 {
         self.smooth();
         threshold_from_smoothed(
             &self.smoothed,
             0..self.smoothed.len(),
             &self.settings,
             self.floor_db,
+            lone,
         )
+    }
+
+    /// [`threshold`](Self::threshold) for a stream that has heard one mode only: that mode is
+    /// taken for the noise floor whatever its level (see [`LoneMode::Noise`]).
+    pub fn threshold_lone_noise(&mut self) -> f32 {
+        db_to_log_energy(self.threshold_db_with(LoneMode::Noise))
     }
 
     fn smooth(&mut self) {
@@ -133,6 +144,18 @@ impl EnergyHistogram {
     }
 }
 
+/// How a histogram with a single mode is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoneMode {
+    /// A mode at or above `lone_mode_speech_db` is speech, one below it noise (batch analysis:
+    /// a clip may hold speech only).
+    ByLevel,
+    /// The mode is the noise floor, whatever its level: a live stream hears the room before
+    /// the person speaks, and a noisy room or a hot microphone can put the floor above
+    /// `lone_mode_speech_db`. Speech then forms a second mode within a few pauses.
+    Noise,
+}
+
 /// The threshold (dB) from a smoothed histogram `h`: the mean of the two highest well-separated
 /// modes, or the lone-mode rules. Only bins in `occupied` are looked at; when the others are
 /// zero and `min_peak_fraction > 0` the result is that of scanning all bins (zero bins are then
@@ -142,6 +165,7 @@ fn threshold_from_smoothed(
     occupied: core::ops::Range<usize>,
     s: &SilenceConfig,
     floor_db: f32,
+    lone: LoneMode,
 ) -> f32 {
     let Some((primary, primary_height)) = h[occupied.clone()].iter().copied().enumerate().fold(
         None,
@@ -183,7 +207,9 @@ fn threshold_from_smoothed(
     let primary_db = peak_db(h, primary, s.bin_db, floor_db);
     match secondary {
         Some((i, _)) => 0.5 * (primary_db + peak_db(h, i, s.bin_db, floor_db)),
-        None if primary_db >= s.lone_mode_speech_db => primary_db - 0.5 * s.lone_mode_gap_db,
+        None if lone == LoneMode::ByLevel && primary_db >= s.lone_mode_speech_db => {
+            primary_db - 0.5 * s.lone_mode_gap_db
+        }
         None => primary_db + 0.5 * s.lone_mode_gap_db,
     }
 }
@@ -225,6 +251,8 @@ pub struct FadingHistogram {
     pending: f32,
     /// Bins that may be non-zero in `smoothed`.
     occupied: core::ops::Range<usize>,
+    /// How a single mode is read.
+    lone: LoneMode,
 }
 
 impl FadingHistogram {
@@ -238,7 +266,13 @@ impl FadingHistogram {
             kernel: base.kernel,
             pending: 1.0,
             occupied: 0..0,
+            lone: LoneMode::ByLevel,
         }
+    }
+
+    /// How a histogram with one mode is read (default [`LoneMode::ByLevel`], as in batch).
+    pub fn set_lone_mode(&mut self, lone: LoneMode) {
+        self.lone = lone;
     }
 
     /// Removes all counts.
@@ -308,6 +342,7 @@ impl FadingHistogram {
             scan,
             &self.settings,
             self.floor_db,
+            self.lone,
         ))
     }
 }

@@ -11,7 +11,8 @@ use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
 use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
-use super::silence::{EnergyHistogram, FadingHistogram};
+use super::priors::StreamPriors;
+use super::silence::{EnergyHistogram, FadingHistogram, LoneMode};
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
@@ -29,9 +30,16 @@ pub struct StreamFrame {
     pub log_energy: f32,
     /// `log_energy` is at or above the current silence threshold.
     pub voiced: bool,
-    /// The frame lies in the calibration period (or the adaptive warm-up): its normalisation is
-    /// provisional.
+    /// The frame lies in the calibration period: its normalisation is provisional (never set
+    /// in the adaptive mode, which has no warm-up).
     pub calibrating: bool,
+    /// The frame lies in a [`Normalisation::WaitingCalibration`] period: decoders show silence
+    /// for it (the paper's real-time mode).
+    pub muted: bool,
+    /// A preview (see [`StreamingFrontEnd::set_previews`]): frame `index` as known before its
+    /// group is complete, its deltas seeing it repeated. The same frame comes again, final,
+    /// when the group is emitted.
+    pub preview: bool,
 }
 
 #[derive(Clone, Copy)]
@@ -47,6 +55,10 @@ enum Mode {
 struct NormState {
     initial: Normalisation,
     mode: Mode,
+    /// What the provisional means lean on before the stream has heard speech.
+    priors: Option<StreamPriors>,
+    /// Calibration frames are muted (the paper's waiting calibration).
+    waits: bool,
     scope: MeanScope,
     means: RawFrame,
     threshold: f32,
@@ -63,14 +75,15 @@ struct NormState {
 }
 
 impl NormState {
-    fn new(norm: &Normalisation, cfg: &FrontEndConfig) -> Self {
+    fn new(norm: &Normalisation, cfg: &FrontEndConfig, priors: Option<StreamPriors>) -> Self {
         let frames_per_second = 1000.0 / f64::from(cfg.frame_ms);
         let to_frames = |seconds: f32| {
             (libm::floor(f64::from(seconds) * frames_per_second + 0.5) as u64).max(1)
         };
         let (mode, warmup_frames) = match *norm {
             Normalisation::Fixed { .. } => (Mode::Fixed, 0),
-            Normalisation::Calibrate { seconds } => {
+            Normalisation::Calibrate { seconds }
+            | Normalisation::WaitingCalibration { seconds } => {
                 let frames = to_frames(seconds);
                 (
                     Mode::Calibrate {
@@ -85,6 +98,7 @@ impl NormState {
                 (Mode::Adaptive { decay }, horizon)
             }
         };
+        let lone_noise = priors.is_some();
         let calibration_capacity = match mode {
             Mode::Calibrate { frames } => frames,
             _ => 0,
@@ -92,11 +106,19 @@ impl NormState {
         let mut state = Self {
             initial: norm.clone(),
             mode,
+            priors,
+            waits: matches!(norm, Normalisation::WaitingCalibration { .. }),
             scope: cfg.mean_scope,
             means: [0.0; RAW_DIMS],
             threshold: 0.0,
             histogram: EnergyHistogram::new(cfg),
-            fading: FadingHistogram::new(cfg),
+            fading: {
+                let mut fading = FadingHistogram::new(cfg);
+                if lone_noise {
+                    fading.set_lone_mode(LoneMode::Noise);
+                }
+                fading
+            },
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -113,21 +135,29 @@ impl NormState {
         self.fading.clear();
         self.calibration.clear();
         self.frames_seen = 0;
-        self.calibrating_until = self.warmup_frames;
+        self.calibrating_until = match self.mode {
+            Mode::Adaptive { .. } => 0,
+            _ => self.warmup_frames,
+        };
         match self.initial {
             Normalisation::Fixed { means, threshold } => {
                 self.means = means;
                 self.threshold = threshold;
             }
-            Normalisation::Calibrate { .. } | Normalisation::Adaptive { .. } => {
+            Normalisation::Calibrate { .. }
+            | Normalisation::WaitingCalibration { .. }
+            | Normalisation::Adaptive { .. } => {
                 self.mode = match self.mode {
                     Mode::Calibrated => Mode::Calibrate {
                         frames: self.warmup_frames as usize,
                     },
                     other => other,
                 };
-                self.means = [0.0; RAW_DIMS];
                 self.threshold = self.histogram.threshold();
+                self.means = match &self.priors {
+                    Some(p) => p.blend(&[0.0; RAW_DIMS], 0, self.threshold),
+                    None => [0.0; RAW_DIMS],
+                };
                 // Calibration averages plainly; adaptive switches to an exponential average
                 // after its time constant.
                 let horizon = match self.mode {
@@ -157,19 +187,37 @@ impl NormState {
             }
         };
         self.histogram.add(raw[0]);
-        self.threshold = self.histogram.threshold();
+        // With priors the provisional threshold reads a lone mode as the room's noise, as the
+        // adaptive mode does; the calibration's final threshold is the batch one.
+        self.threshold = if self.priors.is_some() {
+            self.histogram.threshold_lone_noise()
+        } else {
+            self.histogram.threshold()
+        };
         self.track_provisional(raw);
         if calibration_done {
             self.finish_calibration();
         }
     }
 
-    /// Updates the running means with `raw` (against the threshold just updated).
+    /// Updates the running means with `raw` (against the threshold just updated) and the
+    /// provisional means: the running ones, blended with the priors when there are priors.
+    /// Without priors the first frame is taken whatever it is, so that there are means at all.
     fn track_provisional(&mut self, raw: &RawFrame) {
         let in_scope = self.scope == MeanScope::AllFrames || raw[0] >= self.threshold;
-        if in_scope || self.running.count() == 0 {
-            self.running.update(raw);
-            self.means = self.running.means();
+        match &self.priors {
+            Some(p) => {
+                if in_scope {
+                    self.running.update(raw);
+                }
+                self.means = p.blend(&self.running.means(), self.running.count(), self.threshold);
+            }
+            None => {
+                if in_scope || self.running.count() == 0 {
+                    self.running.update(raw);
+                    self.means = self.running.means();
+                }
+            }
         }
     }
 
@@ -185,8 +233,8 @@ impl NormState {
 
     fn progress(&self) -> f32 {
         match self.mode {
-            Mode::Fixed | Mode::Calibrated => 1.0,
-            Mode::Calibrate { .. } | Mode::Adaptive { .. } => {
+            Mode::Fixed | Mode::Calibrated | Mode::Adaptive { .. } => 1.0,
+            Mode::Calibrate { .. } => {
                 (self.frames_seen as f64 / self.warmup_frames as f64).min(1.0) as f32
             }
         }
@@ -196,13 +244,15 @@ impl NormState {
         index < self.calibrating_until
     }
 
+    fn is_muted(&self, index: u64) -> bool {
+        self.waits && self.is_calibrating(index)
+    }
+
     /// A new stream starts: only the warm-up that is still missing is flagged in it.
     fn next_stream(&mut self) {
         self.calibrating_until = match self.mode {
-            Mode::Fixed | Mode::Calibrated => 0,
-            Mode::Calibrate { .. } | Mode::Adaptive { .. } => {
-                self.warmup_frames.saturating_sub(self.frames_seen)
-            }
+            Mode::Fixed | Mode::Calibrated | Mode::Adaptive { .. } => 0,
+            Mode::Calibrate { .. } => self.warmup_frames.saturating_sub(self.frames_seen),
         };
     }
 }
@@ -226,17 +276,36 @@ pub struct StreamingFrontEnd {
     /// Emit frames in aligned groups of this many, as soon as a group's last frame is analysed
     /// (see [`StreamingFrontEnd::set_emit_groups`]); 0 = each frame after its delta lookahead.
     group: u64,
+    /// Emit every frame of a group as a preview as soon as it is analysed.
+    previews: bool,
 }
 
 impl StreamingFrontEnd {
-    /// A front end for mono input at `sample_rate`. All buffers are allocated here.
+    /// A front end for mono input at `sample_rate` without priors: until speech is heard the
+    /// adaptive and calibrating modes subtract the first frames' means. All buffers are
+    /// allocated here.
     pub fn new(
         sample_rate: u32,
         cfg: &FrontEndConfig,
         norm: Normalisation,
     ) -> Result<Self, FeatureError> {
+        Self::with_priors(sample_rate, cfg, norm, None)
+    }
+
+    /// [`new`](Self::new) with a model's stream priors (see [`StreamPriors`]): the adaptive
+    /// and calibrating modes start from them and blend into the stream's own means as voiced
+    /// frames arrive. Fixed normalisation ignores them.
+    pub fn with_priors(
+        sample_rate: u32,
+        cfg: &FrontEndConfig,
+        norm: Normalisation,
+        priors: Option<StreamPriors>,
+    ) -> Result<Self, FeatureError> {
         cfg.validate_for_rate(sample_rate)?;
         norm.validate()?;
+        if let Some(p) = &priors {
+            p.validate()?;
+        }
         let timing = FrameTiming::new(sample_rate, cfg);
         let kernel = DeltaKernel::new(cfg);
         Ok(Self {
@@ -246,7 +315,7 @@ impl StreamingFrontEnd {
             // Room for a delta window that reaches back from the first frame of a group.
             frames: vec![[0.0; 13]; kernel.len() + MAX_GROUP - 1],
             delta_window: vec![[0.0; 13]; kernel.len()],
-            norm: NormState::new(&norm, cfg),
+            norm: NormState::new(&norm, cfg, priors),
             kernel,
             timing,
             cfg: cfg.clone(),
@@ -256,6 +325,7 @@ impl StreamingFrontEnd {
             next_emit: 0,
             non_finite: 0,
             group: 0,
+            previews: false,
         })
     }
 
@@ -272,6 +342,14 @@ impl StreamingFrontEnd {
         } else {
             0
         };
+    }
+
+    /// With emit groups ([`set_emit_groups`](Self::set_emit_groups)), also hands every frame
+    /// but a group's last to the sink as soon as it is analysed, flagged `preview`, its deltas
+    /// seeing it repeated (what a group ending there would give). Lets a decoder show a
+    /// provisional face every frame between its decisions; the final frames are unchanged.
+    pub fn set_previews(&mut self, on: bool) {
+        self.previews = on;
     }
 
     /// Feeds a block of samples (any length, including 0) and hands every completed frame to
@@ -325,8 +403,8 @@ impl StreamingFrontEnd {
         self.non_finite = 0;
     }
 
-    /// How far the calibration (or the adaptive warm-up) has come, 0..=1; 1 for fixed
-    /// normalisation.
+    /// How far the calibration has come, 0..=1; 1 for fixed and adaptive normalisation (the
+    /// adaptive mode has no warm-up).
     pub fn calibration_progress(&self) -> f32 {
         self.norm.progress()
     }
@@ -393,6 +471,10 @@ impl StreamingFrontEnd {
                 while self.next_emit <= k {
                     self.emit(self.next_emit, k, sink);
                 }
+            } else if self.previews {
+                let mut frame = self.frame_at(k, k);
+                frame.preview = true;
+                sink(&frame);
             }
             return;
         }
@@ -426,6 +508,13 @@ impl StreamingFrontEnd {
 
     /// Emits frame `index`; `last` is the newest frame the delta window may use.
     fn emit(&mut self, index: u64, last: u64, sink: &mut impl FnMut(&StreamFrame)) {
+        let frame = self.frame_at(index, last);
+        self.next_emit = index + 1;
+        sink(&frame);
+    }
+
+    /// Frame `index` normalised and expanded with the delta window ending at `last`.
+    fn frame_at(&mut self, index: u64, last: u64) -> StreamFrame {
         let slots = self.frames.len() as u64;
         let back = self.kernel.static_index() as u64;
         for (i, slot) in self.delta_window.iter_mut().enumerate() {
@@ -433,14 +522,14 @@ impl StreamingFrontEnd {
             *slot = subtract(&self.frames[(source % slots) as usize], &self.norm.means);
         }
         let log_energy = self.frames[(index % slots) as usize][0];
-        let frame = StreamFrame {
+        StreamFrame {
             index,
             features: self.kernel.expand_window(&self.delta_window),
             log_energy,
             voiced: log_energy >= self.norm.threshold,
             calibrating: self.norm.is_calibrating(index),
-        };
-        self.next_emit = index + 1;
-        sink(&frame);
+            muted: self.norm.is_muted(index),
+            preview: false,
+        }
     }
 }

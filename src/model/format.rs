@@ -7,16 +7,16 @@
 use super::units::transpose_emissions;
 use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
 use crate::face::FaceShape;
-use crate::features::FrontEndConfig;
+use crate::features::{FrontEndConfig, StreamPriors};
 use crate::quantise::Codebook;
-use crate::refine::Refiners;
+use crate::refine::{ProvisionalFaces, Refiners};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// File signature.
 pub const MAGIC: [u8; 4] = *b"LSM\x1a";
 /// Format version written by this build; files with a higher version are refused.
-pub const FORMAT_VERSION: u16 = 2;
+pub const FORMAT_VERSION: u16 = 3;
 const HEADER_LEN: usize = 4 + 2 + 4;
 const CRC_LEN: usize = 4;
 
@@ -95,6 +95,10 @@ pub struct StoredModel {
     provenance: Provenance,
     /// Added in version 2.
     refiners: Refiners,
+    /// Added in version 3.
+    priors: Option<StreamPriors>,
+    /// Added in version 3.
+    provisional: Option<ProvisionalFaces>,
 }
 
 fn quantise(values: &[f32]) -> StoredEmissions {
@@ -159,6 +163,8 @@ pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, Mode
             .collect(),
         provenance: model.provenance.clone(),
         refiners: model.refiners.clone(),
+        priors: model.priors.clone(),
+        provisional: model.provisional.clone(),
     };
     let payload = postcard::to_allocvec(&stored).map_err(|e| ModelError::Decode(e.to_string()))?;
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + CRC_LEN);
@@ -211,11 +217,17 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
             found: crc,
         });
     }
-    let stored: StoredModel = if version < 2 {
-        // A version-1 payload is a version-2 one without its last field; postcard writes the
-        // absent refiners (two `None`s) as two zero bytes.
+    // Each version's payload is the next one's without its last fields, and postcard writes
+    // an absent `Option` as one zero byte: version 1 lacks the refiners (two `None`s), version
+    // 2 the priors and the provisional faces (two more).
+    let missing = match version {
+        0 | 1 => 4,
+        2 => 2,
+        _ => 0,
+    };
+    let stored: StoredModel = if missing > 0 {
         let mut upgraded = payload.to_vec();
-        upgraded.extend_from_slice(&[0, 0]);
+        upgraded.resize(payload.len() + missing, 0);
         postcard::from_bytes(&upgraded)
     } else {
         postcard::from_bytes(payload)
@@ -247,6 +259,8 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
         },
         provenance: stored.provenance,
         refiners: stored.refiners,
+        priors: stored.priors,
+        provisional: stored.provisional,
     };
     model.validate()?;
     Ok(model)

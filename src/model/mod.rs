@@ -12,9 +12,9 @@ pub use units::{
 };
 
 use crate::face::FaceShape;
-use crate::features::{FrontEndConfig, GROUP_DIMS};
+use crate::features::{FrontEndConfig, StreamPriors, GROUP_DIMS};
 use crate::quantise::Codebook;
-use crate::refine::Refiners;
+use crate::refine::{ProvisionalFaces, Refiners};
 use serde::{Deserialize, Serialize};
 
 /// Number of acoustic feature groups (and HMMs per unit).
@@ -64,6 +64,12 @@ pub struct Model {
     /// Beyond the paper: linear corrections of the decoded faces from their context (none in a
     /// model trained with the paper's settings).
     pub refiners: Refiners,
+    /// Beyond the paper: what a live stream assumes before it has heard speech (format 3;
+    /// `None` in older files, whose live streams learn their means from the first frames).
+    pub priors: Option<StreamPriors>,
+    /// Beyond the paper: provisional faces every 10 ms between the real-time decisions (format
+    /// 3; `None` in older files and with `--no-refine`: decisions only).
+    pub provisional: Option<ProvisionalFaces>,
 }
 
 impl Model {
@@ -130,6 +136,14 @@ impl Model {
             && self.silence_shape.is_finite();
         if !shapes_finite {
             return bad("a face shape has a non-finite coordinate".into());
+        }
+        if let Some(p) = &self.priors {
+            p.validate()
+                .map_err(|e| ModelError::Inconsistent(format!("stream priors: {e}")))?;
+        }
+        if let Some(p) = &self.provisional {
+            p.validate()
+                .map_err(|e| ModelError::Inconsistent(format!("provisional faces: {}", e.0)))?;
         }
         self.refiners
             .validate()

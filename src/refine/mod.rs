@@ -12,11 +12,13 @@
 //! real-time lip-height r on GRID (`docs/training.md`). Before the first voice a face keeps the
 //! closed mouth offline and gets the speaker's mean mouth before speaking in real time.
 
+mod provisional;
 mod streaming;
 
+pub use provisional::ProvisionalFaces;
 pub use streaming::StreamingRefiner;
 
-use crate::decoding::{FaceFrame, Source, FRAMES_PER_FACE};
+use crate::face::{FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::features::{FeatureFrame, FEATURE_DIMS};
 use crate::kernels::dot;

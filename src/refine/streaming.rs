@@ -1,8 +1,8 @@
 //! The causal refiner of the real-time decoder: ring buffers of the last faces, allocated once.
 
 use super::{FaceFeatures, Refiner};
-use crate::decoding::Source;
 use crate::face::FaceShape;
+use crate::face::Source;
 use crate::features::FEATURE_DIMS;
 
 /// Keeps the context a causal [`Refiner`] reads and corrects one face at a time.

@@ -6,8 +6,8 @@
 //! the kind of boundary. Closed mouths (/p/, /b/, /m/) are protected so the lips really close.
 //! Offline smoothing sees the previous and the next face; real-time smoothing only the previous.
 
-use crate::decoding::Source;
 use crate::face::FaceShape;
+use crate::face::Source;
 use serde::{Deserialize, Serialize};
 
 /// Neighbour weights by boundary type (0 = no smoothing across that boundary).

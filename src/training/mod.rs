@@ -15,6 +15,7 @@
 
 pub mod face_states;
 pub mod prepare;
+mod provisional;
 mod refiner;
 pub mod sequences;
 mod settings;
@@ -181,13 +182,25 @@ pub fn train(
             windows: summary.windows as u64,
         },
         refiners: Default::default(),
+        priors: None,
+        provisional: None,
     };
+    model.priors = crate::features::StreamPriors::from_clips(
+        prepared
+            .iter()
+            .filter(|p| p.any_voiced)
+            .map(|p| (p.means, p.threshold)),
+    );
     model
         .validate()
         .map_err(|e| TrainError::Settings(e.to_string()))?;
     if let Some(refine) = &settings.refine {
         progress.stage("refiners", 2);
         model.refiners = refiner::fit_refiners(&model, clips, &prepared, refine, progress);
+        progress.finish_stage();
+        progress.stage("provisional faces", 1);
+        model.provisional = provisional::fit_provisional(&model, clips, &prepared, refine.lambda);
+        progress.advance(1);
         progress.finish_stage();
         model
             .validate()

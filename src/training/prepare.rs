@@ -5,7 +5,7 @@ use crate::corpus::Clip;
 use crate::decoding::offline::face_voicing;
 use crate::decoding::FRAMES_PER_FACE;
 use crate::face::FaceShape;
-use crate::features::{self, FeatureFrame};
+use crate::features::{self, FeatureFrame, RawFrame};
 
 /// A clip ready for training.
 #[derive(Clone, Debug)]
@@ -22,6 +22,12 @@ pub struct PreparedClip {
     pub silent_faces: Vec<bool>,
     /// Where the nose tip sits relative to the common origin, when the clip has one.
     pub nose: Option<(f32, f32)>,
+    /// The means the offline analysis subtracted (`[log_energy, c1..c12]`).
+    pub means: RawFrame,
+    /// The clip's silence threshold on log energy.
+    pub threshold: f32,
+    /// Whether any acoustic frame is above the threshold.
+    pub any_voiced: bool,
 }
 
 impl PreparedClip {
@@ -91,6 +97,8 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
     })?;
     let acoustic_faces = analysis.features.len().div_ceil(FRAMES_PER_FACE);
     let faces_n = clip.faces.len().min(acoustic_faces);
+    let (means, threshold) = (analysis.means, analysis.threshold);
+    let any_voiced = analysis.voiced.iter().any(|&v| v);
     let mut feats = analysis.features;
     let mut voiced = analysis.voiced;
     if let Some(&last) = feats.last() {
@@ -130,6 +138,9 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
         voiced_faces,
         silent_faces,
         nose,
+        means,
+        threshold,
+        any_voiced,
     })
 }
 

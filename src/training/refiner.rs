@@ -95,23 +95,7 @@ pub fn fit_refiners(
                     let features = face_features(&p.features, frames.len());
                     (frames, features)
                 } else {
-                    // Another clip of the speaker stands in for the user's calibration, as in
-                    // `lipsync eval`.
-                    let other = (1..clips.len())
-                        .map(|k| (i + clips.len() - k) % clips.len())
-                        .find(|&k| clips[k].info.speaker == c.info.speaker)
-                        .unwrap_or(i);
-                    let cal = &clips[other];
-                    let a = features::analyse(
-                        &cal.audio.samples,
-                        cal.audio.sample_rate,
-                        &model.frontend,
-                    )
-                    .ok()?;
-                    let own = Normalisation::Fixed {
-                        means: a.means,
-                        threshold: a.threshold,
-                    };
+                    let own = speaker_calibration(model, clips, i)?;
                     run_realtime_with_features(
                         model,
                         &c.audio.samples,
@@ -156,8 +140,27 @@ pub fn fit_refiners(
     }
 }
 
+/// Fixed normalisation from another clip of clip `i`'s speaker: it stands in for the user's
+/// calibration, as in `lipsync eval`.
+pub(super) fn speaker_calibration(
+    model: &Model,
+    clips: &[Clip],
+    i: usize,
+) -> Option<Normalisation> {
+    let other = (1..clips.len())
+        .map(|k| (i + clips.len() - k) % clips.len())
+        .find(|&k| clips[k].info.speaker == clips[i].info.speaker)
+        .unwrap_or(i);
+    let cal = &clips[other];
+    let a = features::analyse(&cal.audio.samples, cal.audio.sample_rate, &model.frontend).ok()?;
+    Some(Normalisation::Fixed {
+        means: a.means,
+        threshold: a.threshold,
+    })
+}
+
 /// Mean and the `k` leading principal directions of the tracked training shapes.
-fn principal_directions(prepared: &[PreparedClip], k: usize) -> (FaceShape, Vec<f32>) {
+pub(super) fn principal_directions(prepared: &[PreparedClip], k: usize) -> (FaceShape, Vec<f32>) {
     let shapes: Vec<&FaceShape> = prepared
         .iter()
         .flat_map(|p| p.voiced_shapes().chain(p.silent_shapes()))
@@ -216,29 +219,7 @@ fn fit_one(
         silence_residual: vec![0.0; k],
     };
     let d = refiner.inputs();
-    // Normal equations accumulated over blocks of rows, in f64.
-    let mut xtx = DMatrix::<f64>::zeros(d, d);
-    let mut xty = DMatrix::<f64>::zeros(d, k);
-    let mut sum_x = vec![0.0f64; d];
-    let mut sum_y = vec![0.0f64; k];
-    let mut rows = 0usize;
-    const BLOCK: usize = 2048;
-    let mut xb = DMatrix::<f64>::zeros(BLOCK, d);
-    let mut yb = DMatrix::<f64>::zeros(BLOCK, k);
-    let mut filled = 0;
-    let mut flush = |xb: &DMatrix<f64>, yb: &DMatrix<f64>, filled: usize| {
-        let x = xb.rows(0, filled);
-        let y = yb.rows(0, filled);
-        xtx += x.transpose() * x;
-        xty += x.transpose() * y;
-        for (s, c) in sum_x.iter_mut().zip(x.column_iter()) {
-            *s += c.sum();
-        }
-        for (s, c) in sum_y.iter_mut().zip(y.column_iter()) {
-            *s += c.sum();
-        }
-        rows += filled;
-    };
+    let mut ridge = RidgeFit::new(d, k);
     let mut input = vec![0.0f32; d];
     let mut projections: Vec<f32> = Vec::new();
     let mut residual = vec![0.0f32; k];
@@ -281,64 +262,10 @@ fn fit_one(
                 },
                 &mut input,
             );
-            for (i, v) in input.iter().enumerate() {
-                xb[(filled, i)] = *v as f64;
-            }
-            for (i, v) in residual.iter().enumerate() {
-                yb[(filled, i)] = *v as f64;
-            }
-            filled += 1;
-            if filled == BLOCK {
-                flush(&xb, &yb, filled);
-                filled = 0;
-            }
+            ridge.add(&input, &residual);
         }
     }
-    if filled > 0 {
-        flush(&xb, &yb, filled);
-    }
-    if rows <= d {
-        return None;
-    }
-    let n = rows as f64;
-    let mean_x: Vec<f64> = sum_x.iter().map(|s| s / n).collect();
-    let mean_y: Vec<f64> = sum_y.iter().map(|s| s / n).collect();
-    // Centre, then standardise so one penalty suits every input.
-    let mut cov = xtx;
-    for a in 0..d {
-        for b in 0..d {
-            cov[(a, b)] -= n * mean_x[a] * mean_x[b];
-        }
-    }
-    let scale: Vec<f64> = (0..d).map(|i| (cov[(i, i)] / n).sqrt().max(1e-9)).collect();
-    let mut cxy = xty;
-    for a in 0..d {
-        for c in 0..k {
-            cxy[(a, c)] -= n * mean_x[a] * mean_y[c];
-        }
-    }
-    for a in 0..d {
-        for b in 0..d {
-            cov[(a, b)] /= scale[a] * scale[b];
-        }
-        cov[(a, a)] += lambda;
-        for c in 0..k {
-            cxy[(a, c)] /= scale[a];
-        }
-    }
-    let w = cov.cholesky()?.solve(&cxy);
-    let mut weights = vec![0.0f32; k * (d + 1)];
-    for c in 0..k {
-        let row = &mut weights[c * (d + 1)..(c + 1) * (d + 1)];
-        let mut bias = mean_y[c];
-        for i in 0..d {
-            let raw = w[(i, c)] / scale[i];
-            row[i] = raw as f32;
-            bias -= raw * mean_x[i];
-        }
-        row[d] = bias as f32;
-    }
-    refiner.weights = weights;
+    refiner.weights = ridge.solve(lambda)?;
     if pre_voice_residual {
         refiner.silence_residual = silence_sum
             .iter()
@@ -347,4 +274,120 @@ fn fit_one(
     }
     refiner.validate().ok()?;
     Some(refiner)
+}
+
+/// Ridge regression of `k` outputs on `d` inputs, the normal equations accumulated over
+/// blocks of rows in f64; inputs are centred and standardised so one penalty suits all.
+pub(super) struct RidgeFit {
+    d: usize,
+    k: usize,
+    xtx: DMatrix<f64>,
+    xty: DMatrix<f64>,
+    sum_x: Vec<f64>,
+    sum_y: Vec<f64>,
+    rows: usize,
+    xb: DMatrix<f64>,
+    yb: DMatrix<f64>,
+    filled: usize,
+}
+
+impl RidgeFit {
+    const BLOCK: usize = 2048;
+
+    pub(super) fn new(d: usize, k: usize) -> Self {
+        Self {
+            d,
+            k,
+            xtx: DMatrix::zeros(d, d),
+            xty: DMatrix::zeros(d, k),
+            sum_x: vec![0.0; d],
+            sum_y: vec![0.0; k],
+            rows: 0,
+            xb: DMatrix::zeros(Self::BLOCK, d),
+            yb: DMatrix::zeros(Self::BLOCK, k),
+            filled: 0,
+        }
+    }
+
+    /// One row: inputs `x` (`d` long), outputs `y` (`k` long).
+    pub(super) fn add(&mut self, x: &[f32], y: &[f32]) {
+        for (i, v) in x.iter().enumerate() {
+            self.xb[(self.filled, i)] = *v as f64;
+        }
+        for (i, v) in y.iter().enumerate() {
+            self.yb[(self.filled, i)] = *v as f64;
+        }
+        self.filled += 1;
+        if self.filled == Self::BLOCK {
+            self.flush();
+        }
+    }
+
+    fn flush(&mut self) {
+        let x = self.xb.rows(0, self.filled);
+        let y = self.yb.rows(0, self.filled);
+        self.xtx += x.transpose() * x;
+        self.xty += x.transpose() * y;
+        for (s, c) in self.sum_x.iter_mut().zip(x.column_iter()) {
+            *s += c.sum();
+        }
+        for (s, c) in self.sum_y.iter_mut().zip(y.column_iter()) {
+            *s += c.sum();
+        }
+        self.rows += self.filled;
+        self.filled = 0;
+    }
+
+    /// The weights, `k x (d + 1)` in raw input units with the bias last; `None` with no more
+    /// rows than inputs or a singular system.
+    pub(super) fn solve(mut self, lambda: f64) -> Option<Vec<f32>> {
+        if self.filled > 0 {
+            self.flush();
+        }
+        let (d, k) = (self.d, self.k);
+        let (xtx, xty, sum_x, sum_y, rows) =
+            (self.xtx, self.xty, self.sum_x, self.sum_y, self.rows);
+        if rows <= d {
+            return None;
+        }
+        let n = rows as f64;
+        let mean_x: Vec<f64> = sum_x.iter().map(|s| s / n).collect();
+        let mean_y: Vec<f64> = sum_y.iter().map(|s| s / n).collect();
+        // Centre, then standardise so one penalty suits every input.
+        let mut cov = xtx;
+        for a in 0..d {
+            for b in 0..d {
+                cov[(a, b)] -= n * mean_x[a] * mean_x[b];
+            }
+        }
+        let scale: Vec<f64> = (0..d).map(|i| (cov[(i, i)] / n).sqrt().max(1e-9)).collect();
+        let mut cxy = xty;
+        for a in 0..d {
+            for c in 0..k {
+                cxy[(a, c)] -= n * mean_x[a] * mean_y[c];
+            }
+        }
+        for a in 0..d {
+            for b in 0..d {
+                cov[(a, b)] /= scale[a] * scale[b];
+            }
+            cov[(a, a)] += lambda;
+            for c in 0..k {
+                cxy[(a, c)] /= scale[a];
+            }
+        }
+        let w = cov.cholesky()?.solve(&cxy);
+        let mut weights = vec![0.0f32; k * (d + 1)];
+        for c in 0..k {
+            let row = &mut weights[c * (d + 1)..(c + 1) * (d + 1)];
+            let mut bias = mean_y[c];
+            for i in 0..d {
+                let raw = w[(i, c)] / scale[i];
+                row[i] = raw as f32;
+                bias -= raw * mean_x[i];
+            }
+            row[d] = bias as f32;
+        }
+        Some(weights)
+    }
 }

@@ -2,34 +2,53 @@
 //! a Web Worker.
 //!
 //! Faces cross the boundary as flat `f32` records of [`FACE_STRIDE`] numbers:
-//! `[index, lip_height, lip_width, source, unit, position, log_prob, x48, y48, ..., x11, y11]`,
-//! where `source` is 0 (silence), 1 (sequence) or 2 (state), `unit` the sequence or state
-//! number (-1 for silence) and `position` the frame inside the sequence (-1 otherwise).
+//! `[index, lip_height, lip_width, source, unit, position, log_prob, x48, y48, ..., x11, y11,
+//! audio_end_ms, kind]`, where `source` is 0 (silence), 1 (sequence) or 2 (state), `unit` the
+//! sequence or state number (-1 for silence), `position` the frame inside the sequence (-1
+//! otherwise), `audio_end_ms` the stream time at which the audio the face has heard ends (live)
+//! or the end of its 40 ms (offline), and `kind` 0 for a 40 ms decision (the 25 fps track) or 1
+//! for a provisional face on the 10 ms grid between decisions (live only).
 
 use wasm_bindgen::prelude::*;
 
 use crate::audio::decode::decode_bytes;
 use crate::decoding::{
-    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceFrame, RealtimeOptions,
-    RealtimeSynth, SearchKind, Source, DEFAULT_SOFT_TEMPERATURE,
+    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceKind, LiveFace,
+    RealtimeOptions, RealtimeSynth, SearchKind, DEFAULT_SOFT_TEMPERATURE,
 };
-use crate::face::{FaceShape, SHAPE_DIMS};
+use crate::face::{FaceFrame, FaceShape, Source, FACE_FRAME_MS, SHAPE_DIMS};
 use crate::features::Normalisation;
 use crate::model::{from_bytes, Model};
 use crate::output;
 use crate::smoothing::SmoothingSettings;
 
 /// Numbers per face record.
-pub const FACE_STRIDE: usize = 7 + SHAPE_DIMS;
+pub const FACE_STRIDE: usize = 7 + SHAPE_DIMS + 2;
+/// Record slot of `audio_end_ms`.
+const AUDIO_END_SLOT: usize = 7 + SHAPE_DIMS;
+/// Record slot of `kind`.
+const KIND_SLOT: usize = AUDIO_END_SLOT + 1;
 /// Samples the live input buffer holds (32 render quanta).
 pub const LIVE_INPUT_CAPACITY: usize = 4096;
-/// Faces one `process` call can return: 4096 samples at 8 kHz are 512 ms, 13 faces.
-const LIVE_FACE_CAPACITY: usize = 32;
+/// Faces one `process` call can return: 4096 samples at 8 kHz are 512 ms, 13 decisions and
+/// 39 provisional faces.
+const LIVE_FACE_CAPACITY: usize = 64;
 
 fn js_err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
 
+/// Writes a live face: the record of [`write_face`] with its own time and kind.
+fn write_live_face(out: &mut [f32], f: &LiveFace) {
+    write_face(out, &f.face);
+    out[AUDIO_END_SLOT] = f.audio_end_ms as f32;
+    out[KIND_SLOT] = match f.kind {
+        FaceKind::Decision => 0.0,
+        FaceKind::Provisional => 1.0,
+    };
+}
+
+/// Writes a decision; its audio ends with its 40 ms.
 fn write_face(out: &mut [f32], f: &FaceFrame) {
     let (source, unit, position) = match f.source {
         Source::Silence => (0.0, -1.0, -1.0),
@@ -43,7 +62,9 @@ fn write_face(out: &mut [f32], f: &FaceFrame) {
     out[4] = unit;
     out[5] = position;
     out[6] = f.log_prob;
-    out[7..FACE_STRIDE].copy_from_slice(&f.shape.xy);
+    out[7..AUDIO_END_SLOT].copy_from_slice(&f.shape.xy);
+    out[AUDIO_END_SLOT] = ((f.index + 1) * u64::from(FACE_FRAME_MS)) as f32;
+    out[KIND_SLOT] = 0.0;
 }
 
 fn read_face(rec: &[f32]) -> FaceFrame {
@@ -58,7 +79,7 @@ fn read_face(rec: &[f32]) -> FaceFrame {
         _ => Source::Silence,
     };
     let mut shape = FaceShape::default();
-    shape.xy.copy_from_slice(&rec[7..FACE_STRIDE]);
+    shape.xy.copy_from_slice(&rec[7..AUDIO_END_SLOT]);
     FaceFrame {
         index: rec[0] as u64,
         shape,
@@ -85,7 +106,8 @@ pub fn face_stride() -> usize {
     FACE_STRIDE
 }
 
-/// Live lip sync: 128-sample quanta in, one face per 40 ms out. Nothing is allocated after
+/// Live lip sync: 128-sample quanta in, faces out: one decision per 40 ms and a provisional
+/// face after every 10 ms frame in between (`kind` 1). Nothing is allocated after
 /// construction, so wasm memory never grows and views of it stay valid.
 #[wasm_bindgen]
 pub struct LiveSynth {
@@ -100,8 +122,10 @@ pub struct LiveSynth {
 impl LiveSynth {
     /// Parses `model_bytes` and prepares live synthesis at `sample_rate` Hz. With
     /// `calibrate_seconds > 0` the first seconds of input calibrate the silence threshold and the
-    /// means (the paper); otherwise running means adapt continuously. Faces are decoded with
-    /// [`RealtimeOptions::low_latency`] (20 ms sooner than the paper's decoder).
+    /// means while the face already moves (from the model's stream priors); otherwise running
+    /// means adapt continuously from the priors. Faces are decoded with
+    /// [`RealtimeOptions::live`] (early faces, 20 ms sooner than the paper's decoder, and the
+    /// provisional faces on the 10 ms grid).
     #[wasm_bindgen(constructor)]
     pub fn new(
         model_bytes: &[u8],
@@ -169,17 +193,18 @@ impl LiveSynth {
         let faces = &mut self.faces;
         let count = &mut self.face_count;
         let dropped = &mut self.dropped;
-        self.synth.push(&self.input[..len], &mut |f: &FaceFrame| {
-            if *count < LIVE_FACE_CAPACITY {
-                write_face(
-                    &mut faces[*count * FACE_STRIDE..(*count + 1) * FACE_STRIDE],
-                    f,
-                );
-                *count += 1;
-            } else {
-                *dropped = dropped.saturating_add(1);
-            }
-        });
+        self.synth
+            .push_live(&self.input[..len], &mut |f: &LiveFace| {
+                if *count < LIVE_FACE_CAPACITY {
+                    write_live_face(
+                        &mut faces[*count * FACE_STRIDE..(*count + 1) * FACE_STRIDE],
+                        f,
+                    );
+                    *count += 1;
+                } else {
+                    *dropped = dropped.saturating_add(1);
+                }
+            });
         self.face_count
     }
 

@@ -1,8 +1,10 @@
 //! The synthesis case shared by the native and the wasm test: the default model on a fixed
-//! speech-like signal, in the three modes, flattened to f32 values.
+//! speech-like signal, in the three modes and the live stream with its provisional faces,
+//! flattened to f32 values.
 
 use lipsync_hmm::decoding::{
-    realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
+    realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, FaceKind, LiveFace,
+    RealtimeOptions, RealtimeSynth, SearchKind,
 };
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::model::from_bytes;
@@ -61,5 +63,21 @@ pub fn synth_values() -> Vec<f32> {
     )
     .expect("live real time");
     flatten(&live, &mut out);
+    // The worklet's stream: decisions and the provisional faces between them, cold start.
+    let mut synth = RealtimeSynth::new(model, rate, realtime::adaptive(), RealtimeOptions::live())
+        .expect("live synthesiser");
+    let mut fine = Vec::new();
+    for block in samples.chunks(128) {
+        synth.push_live(block, &mut |f: &LiveFace| fine.push(*f));
+    }
+    for f in &fine {
+        out.push(match f.kind {
+            FaceKind::Decision => 0.0,
+            FaceKind::Provisional => 1.0,
+        });
+        out.push(f.audio_end_ms as f32);
+    }
+    let faces: Vec<FaceFrame> = fine.iter().map(|f| f.face).collect();
+    flatten(&faces, &mut out);
     out
 }

@@ -61,6 +61,8 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.capacity = this.meter.input_capacity();
       this.stride = faceStride();
       this.faceRecord = new Float32Array(this.stride);
+      // grid 'face': only the 40 ms decisions (kind 0, the record's last number) are posted.
+      this.decisionsOnly = opts.grid === 'face';
       this.faceMessage = {
         type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, calibration: 1, record: this.faceRecord,
       };
@@ -174,9 +176,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     const all = new Float32Array(this.memory.buffer, this.synth.faces_ptr(), count * this.stride);
     for (let i = 0; i < count; i++) {
       this.faceRecord.set(all.subarray(i * this.stride, (i + 1) * this.stride));
-      const index = this.faceRecord[0];
-      this.faceMessage.index = index;
-      this.faceMessage.time = index * 0.04;
+      if (this.decisionsOnly && this.faceRecord[this.stride - 1] !== 0) continue;
+      this.faceMessage.index = this.faceRecord[0];
+      this.faceMessage.time = this.faceRecord[this.stride - 2] / 1000;
       this.faceMessage.contextTime = currentTime;
       this.faceMessage.calibration = this.synth.calibration_progress();
       this.port.postMessage(this.faceMessage);
