@@ -3,6 +3,7 @@
 import { execFileSync } from 'node:child_process';
 import { defineConfig } from '@playwright/test';
 import { SPEECH_WAV } from './e2e/support/audio.mjs';
+import { launchWith } from './e2e/support/browser.mjs';
 
 // One free loopback port for the whole run. The config is loaded again in every worker, which
 // inherits the runner's environment, so the port is chosen once and passed down.
@@ -37,21 +38,6 @@ export default defineConfig({
     baseURL,
     browserName: 'chromium',
     headless: true,
-    launchOptions: {
-      executablePath: '/usr/bin/chromium',
-      args: [
-        '--no-sandbox',
-        '--disable-gpu',
-        '--disable-quic',
-        '--no-first-run',
-        '--disable-background-networking',
-        '--disable-component-update',
-        '--disable-sync',
-        '--autoplay-policy=no-user-gesture-required',
-        '--use-fake-ui-for-media-stream',
-        '--use-fake-device-for-media-stream',
-        `--use-file-for-fake-audio-capture=${SPEECH_WAV}`,
-      ],
-    },
+    launchOptions: launchWith(SPEECH_WAV),
   },
 });

@@ -1,4 +1,6 @@
 // Targets of issue 9 and the printed table of bench/results.json.
+import { drawnLines, drawnTargets } from './drawn-report.mjs';
+
 const ENGINES = ['ours', 'headaudio', 'wlipsync'];
 
 function median(v) {
@@ -68,6 +70,7 @@ export function targetsOf(results) {
   if (sk) add(`worklet soak ${Math.round(sk.seconds)} s: faces lag the audio clock by a constant (spread in faces), memory flat`, 'spread <= 1, memory unchanged', sk.lagMax - sk.lagMin, sk.lagMax - sk.lagMin <= 1 && sk.memoryFirst === sk.memoryLast, 'faces');
   const ns = results.native?.soak;
   if (ns) add(`native soak ${ns.audio_seconds} s: no allocation, delay spread (ms)`, '0 allocations, spread <= 2.67 ms', ns.delay_max_ms - ns.delay_min_ms, ns.allocations_while_streaming === 0 && ns.delay_max_ms - ns.delay_min_ms <= 2.67 + 1e-6, 'ms');
+  drawnTargets(results.drawn, add);
   const gz = results.sizes?.wasmGzipBytes;
   add('wasm gzipped', '<= 400 KB', gz === undefined ? null : gz / 1000, gz <= 400_000, 'KB');
   return t;
@@ -150,6 +153,7 @@ export function printTable(r) {
       lines.push(`worklet soak: ${f(sk.seconds, 0)} s of real time, ${sk.faces} faces (${f(sk.facesPerSecond, 4)} per s); faces behind the audio clock ${sk.lagMin}..${sk.lagMax} over ${sk.reports} reports; wasm memory ${sk.memoryFirst} -> ${sk.memoryLast} bytes; ${sk.dropped} dropped; ${f(sk.cpuPer40, 3)} ms CPU per 40 ms (summed Date.now() deltas)`);
     }
   }
+  lines.push(...drawnLines(r.drawn));
   if (r.frontEnd) lines.push(...frontEndLines(r.frontEnd));
   lines.push('', '| target | wanted | measured | met |', '|---|---|---:|---|');
   for (const t of r.targets) lines.push(`| ${t.name} | ${t.target} | ${f(t.measured, 3)} ${t.unit} | ${t.pass === null ? 'not measured' : t.pass ? 'yes' : 'NO'} |`);

@@ -14,6 +14,15 @@
 // --only frontend
 //           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
+// --only drawn
+//           the drawn mouth of the demo page (bench/drawn.mjs): updates just the `drawn` section
+//           (about two minutes; needs no peers, only the model and, for GRID, --corpus)
+// --page-query Q
+//           URL query for the demo page in the drawn-mouth bench (e.g. '?ahead=0.04')
+// --page-dir DIR
+//           the page to serve in the drawn-mouth bench instead of web/ (another checkout's web/)
+// --drawn-split S
+//           GRID split the drawn-mouth bench plays (default test; train to tune the drawing)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
 // (git-ignored); the wlipsync profile is copied there from ../shared/peers.
 import { spawnSync } from 'node:child_process';
@@ -24,6 +33,8 @@ import { fileURLToPath } from 'node:url';
 import { gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
+import { drawnBench } from './drawn.mjs';
+import { drawnLines } from './drawn-report.mjs';
 import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
@@ -41,8 +52,11 @@ function parseArgs(argv) {
     else if (a === '--out') o.out = resolve(argv[++i]);
     else if (a === '--only') {
       o.only = argv[++i];
-      if (o.only !== 'frontend') throw new Error(`--only ${o.only}: only 'frontend' is supported`);
+      if (!['frontend', 'drawn'].includes(o.only)) throw new Error(`--only ${o.only}: 'frontend' or 'drawn'`);
     }
+    else if (a === '--page-query') o.pageQuery = argv[++i];
+    else if (a === '--drawn-split') o.drawnSplit = argv[++i];
+    else if (a === '--page-dir') o.pageDir = resolve(argv[++i]);
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
   }
@@ -288,6 +302,25 @@ async function frontEndOnly(opts, haveModel) {
   console.log(`\nupdated the frontEnd section of ${opts.out} (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
 }
 
+/** The demo page's drawn mouth (bench/drawn.mjs) on the run's "aah" bursts and GRID clips. */
+function drawn(opts, inputs) {
+  step('drawn mouth: the demo page with the bursts and GRID clips as its microphone');
+  return drawnBench({ repo, work, pkgDir: PKG_DIR, model: opts.model, corpus: opts.corpus, inputs, quick: opts.quick, query: opts.pageQuery ?? '', split: opts.drawnSplit ?? 'test', webDir: opts.pageDir });
+}
+
+/** `--only drawn`: the drawn-mouth bench alone, into the `drawn` section of the --out file. */
+async function drawnOnly(opts) {
+  step('inputs (espeak-ng, sox)');
+  const inputs = prepareInputs();
+  buildWasm(opts);
+  const section = await drawn(opts, inputs);
+  const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
+  results.drawn = section;
+  writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
+  console.log(drawnLines(section).join('\n'));
+  console.log(`\nupdated the drawn section of ${opts.out}`);
+}
+
 // ---- main ---------------------------------------------------------------------------------
 
 async function main() {
@@ -296,6 +329,10 @@ async function main() {
   if (opts.only === 'frontend') {
     if (!haveModel) console.log(`no model at ${opts.model}: the front end runs with its default configuration`);
     return frontEndOnly(opts, haveModel);
+  }
+  if (opts.only === 'drawn') {
+    if (!haveModel) throw new Error(`no model at ${opts.model}: the drawn-mouth bench needs one (--model PATH)`);
+    return drawnOnly(opts);
   }
   if (!haveModel) {
     console.log(`no model at ${opts.model}: pass --model PATH or set LIPSYNC_MODEL (a GRID-trained model is made by 'lipsync train'); only the front end and the sizes are measured`);
@@ -311,6 +348,7 @@ async function main() {
     results.browser = await browser(opts, inputs);
     results.sizes = sizes(opts);
     results.sizes.simd128 = true;
+    if (!opts.skip.has('drawn')) results.drawn = await drawn(opts, inputs);
   }
   load.after = loadavg();
   results.machine.loadAverage = load;

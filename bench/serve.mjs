@@ -1,5 +1,6 @@
 // Loopback static server for the browser bench: bench/web at /, the wasm build and the run's
-// inputs (bench/.work) at /pkg/ and /work/, and the two peer packages under /node_modules/.
+// inputs (bench/.work) at /pkg/ and /work/, and the two peer packages under /node_modules/; or
+// (startAppServer) the demo page for the drawn-mouth bench.
 // Sends COOP/COEP so the page is cross-origin isolated: performance.now() in the Worker then has
 // 5 us steps instead of 100 us.
 import { createServer } from 'node:http';
@@ -14,17 +15,10 @@ const types = {
   '.json': 'application/json; charset=utf-8',
   '.wasm': 'application/wasm',
   '.wav': 'audio/wav',
+  '.css': 'text/css; charset=utf-8',
 };
 
-export function startServer(repoRoot, pkgDir = 'bench/.work/pkg') {
-  const mounts = [
-    // bench/web's modules import the wasm glue as ../.work/pkg/, which resolves to /.work/pkg/.
-    { prefix: '/.work/pkg/', dir: join(repoRoot, pkgDir) },
-    { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },
-    { prefix: '/node_modules/wlipsync/', dir: join(repoRoot, 'node_modules/wlipsync') },
-    { prefix: '/node_modules/@met4citizen/headaudio/', dir: join(repoRoot, 'node_modules/@met4citizen/headaudio') },
-    { prefix: '/', dir: join(repoRoot, 'bench/web') },
-  ];
+export function startServer(repoRoot, pkgDir = 'bench/.work/pkg', mounts = benchMounts(repoRoot, pkgDir)) {
   const server = createServer(async (req, res) => {
     const path = decodeURIComponent(new URL(req.url ?? '/', 'http://loopback').pathname);
     const mount = mounts.find((m) => path.startsWith(m.prefix));
@@ -56,4 +50,26 @@ export function startServer(repoRoot, pkgDir = 'bench/.work/pkg') {
       resolve({ url: `http://127.0.0.1:${server.address().port}`, close: () => server.close() });
     });
   });
+}
+
+/** The bench page: bench/web, the run's files and the two peers. */
+function benchMounts(repoRoot, pkgDir) {
+  return [
+    // bench/web's modules import the wasm glue as ../.work/pkg/, which resolves to /.work/pkg/.
+    { prefix: '/.work/pkg/', dir: join(repoRoot, pkgDir) },
+    { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },
+    { prefix: '/node_modules/wlipsync/', dir: join(repoRoot, 'node_modules/wlipsync') },
+    { prefix: '/node_modules/@met4citizen/headaudio/', dir: join(repoRoot, 'node_modules/@met4citizen/headaudio') },
+    { prefix: '/', dir: join(repoRoot, 'bench/web') },
+  ];
+}
+
+/** The demo page itself (`webDir`, default web/), with the bench's wasm build and `modelDir` as
+ * /models/. */
+export function startAppServer(repoRoot, pkgDir, modelDir, webDir = join(repoRoot, 'web')) {
+  return startServer(repoRoot, pkgDir, [
+    { prefix: '/pkg/', dir: join(repoRoot, pkgDir) },
+    { prefix: '/models/', dir: modelDir },
+    { prefix: '/', dir: webDir },
+  ]);
 }

@@ -142,16 +142,45 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(agreement).toBeGreaterThan(0.8);
 });
 
-test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
+test('microphone: skipping calibration switches to adaptive means at once', async ({ page }) => {
+  test.setTimeout(60_000);
   await openPage(page);
   await page.getByRole('button', { name: 'Start microphone' }).click();
   await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeEnabled();
+  await expect(page.locator('#calibration-result')).toHaveText(/Calibrating/);
   await page.getByRole('button', { name: 'Skip calibration' }).click();
-  await expect(page.locator('#calibration-result')).toHaveText(/Skipped/);
-  const before = await page.evaluate(() => window.lipsync.liveFaces.length);
-  await page.waitForTimeout(1500);
-  const after = await page.evaluate(() => window.lipsync.liveFaces.length);
-  expect(after - before).toBeGreaterThan(30);
+  await expect(page.locator('#calibration-result')).toHaveText('Skipped: adapting continuously.');
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeDisabled();
+  // The fake microphone's file never pauses for more than 2 s: 4 s of the new stream hold speech.
+  await expect
+    .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 20_000 })
+    .toBeGreaterThan(4);
+  // The skip started a new stream: the page's faces and levels are that stream's.
+  const run = await page.evaluate(() => ({
+    faces: window.lipsync.liveFaces,
+    levels: window.lipsync.levels(),
+    texts: window.lipsync.calibrationTexts,
+    stats: window.lipsync.stats,
+    closed: window.lipsync.closedLipHeight(),
+  }));
+  // Never "Calibrating" again once skipped.
+  const skipped = run.texts.indexOf('Skipped: adapting continuously.');
+  expect(skipped).toBeGreaterThanOrEqual(0);
+  expect(run.texts.slice(skipped)).toEqual(['Skipped: adapting continuously.']);
+  await expect(page.locator('#calibration-result')).toHaveText('Skipped: adapting continuously.');
+  // The engine runs adaptive means: it reports no calibration pending, from the first face.
+  const fresh = run.faces;
+  expect(fresh[0].index).toBe(0);
+  expect(fresh.length).toBeGreaterThan(80);
+  expect(fresh.every((f) => f.calibration === 1)).toBe(true);
+  expect(run.stats.calibration).toBe(1);
+  // The mouth moves at once: open within 0.5 s of the first speech the new stream heard.
+  const speechAt = run.levels.findIndex((rms) => rms > 0.01) / 100;
+  const open = fresh.find((f) => f.lipHeight > run.closed + 0.05);
+  console.log(`skip: first speech at ${speechAt.toFixed(2)} s of the new stream, first open face at ${open?.streamTime.toFixed(2)} s`);
+  expect(speechAt).toBeGreaterThanOrEqual(0);
+  expect(open).toBeTruthy();
+  expect(open.streamTime - speechAt).toBeLessThan(0.5);
 });
 
 test('file mode: a dropped WAV gives the command line track; exports download and parse', async ({ page }) => {

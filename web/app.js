@@ -7,16 +7,35 @@ import {
   OfflineSynthesizer, SHAPE_LENGTH,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
+import { LiveTrack, StreamClock } from './live-track.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
 import { drawTrackPlot } from './plot.js';
 
 const HISTORY_FRAMES = 400; // 4 s of 10 ms levels under the meter
-/** The paper calibrates the means on a few seconds of the speaker's voice. */
-const CALIBRATE_SECONDS = 3;
+const PARAMS = new URLSearchParams(location.search);
+/**
+ * Seconds of speech the microphone calibrates on (the paper calibrates the means on a few
+ * seconds of the speaker's voice; the face moves meanwhile). `?calibrate=0` adapts continuously
+ * from the start, as "Skip calibration" does.
+ */
+const CALIBRATE_SECONDS = numberParam('calibrate', 3, 0, 30);
+/** How far (s) the drawn mouth may run ahead of the newest face along its motion (`?ahead=`). */
+const DRAW_AHEAD_SECONDS = numberParam('ahead', 0.02, 0, 0.1);
+/** Optional AudioContext sample rate (`?sampleRate=`); default: the output device's. */
+const SAMPLE_RATE = numberParam('sampleRate', null, 8000, 192000);
 const MODEL_URL = new URL('/models/default.lsm', import.meta.url);
 const MIC_CONSTRAINTS = {
   audio: { echoCancellation: false, noiseSuppression: false, autoGainControl: false, channelCount: 1 },
 };
+
+function numberParam(name, fallback, min, max) {
+  if (!PARAMS.has(name)) return fallback;
+  const value = Number(PARAMS.get(name));
+  if (!Number.isFinite(value) || value < min || value > max) {
+    throw new RangeError(`URL parameter ${name}=${PARAMS.get(name)}: expected a number from ${min} to ${max}`);
+  }
+  return value;
+}
 
 const $ = (id) => document.getElementById(id);
 const el = {
@@ -40,11 +59,14 @@ let context = null;
 let lipSync = null;
 let graphReady = null;
 let mic = null;
-/** Live faces: the previous and the current one, for interpolation at display rate. */
-const live = { prev: null, cur: null, arrivedAt: 0 };
+/** Live faces on the stream clock, drawn for "now" at display rate (see live-track.js). */
+const live = { track: new LiveTrack({ horizon: DRAW_AHEAD_SECONDS }), clock: new StreamClock() };
+/** When recording, every drawn frame of the live face: {at, streamTime, lipHeight, output}. */
+let drawnLog = null;
 /** The synthesised file: result, playback state. */
 let file = null;
 let calibrationSkipped = false;
+let contextRate = SAMPLE_RATE;
 
 /** Read-only view of the page state for tests and debugging. */
 const debug = {
@@ -55,10 +77,41 @@ const debug = {
   track,
   levels: () => Array.from(track.recent(track.values.length)),
   eyes,
-  /** Live faces received: {index, lipHeight, source, at (performance.now())}. */
+  /** Live faces received: {index, time, final, lipHeight, source, at (performance.now()),
+   * contextTime, streamTime, calibration}. */
   liveFaces: [],
   stats: null,
   calibration: 0,
+  /** Whether the running microphone session calibrates (false: adaptive means). */
+  calibrating: false,
+  /** Every text the calibration line showed since the microphone started. */
+  calibrationTexts: [],
+  /** Starts recording every drawn live frame (for the drawn-mouth benchmark and tests). */
+  recordDrawn() {
+    drawnLog = [];
+  },
+  /** The drawn frames recorded so far, emptied. */
+  takeDrawn() {
+    const out = drawnLog ?? [];
+    if (drawnLog) drawnLog = [];
+    return out;
+  },
+  /** Lip height of the model's closed mouth (null without a model). */
+  closedLipHeight: () => (synthesizer ? lipHeightOf(synthesizer.silenceShape) : null),
+  /** The AudioContext's base and output latency (s), null before it exists. */
+  audioLatency: () => (context ? { base: context.baseLatency, output: context.outputLatency ?? null } : null),
+  /** Closes the audio graph; the next start makes a new AudioContext at `sampleRate` (default:
+   * the device's), as after a change of device. */
+  async restartAudio({ sampleRate = null } = {}) {
+    stopMic();
+    stopFile();
+    if (context) await context.close();
+    context = null;
+    lipSync = null;
+    graphReady = null;
+    contextRate = sampleRate;
+    debug.state = 'idle';
+  },
   file: null,
   frames: 0,
   /** Shows `next` (54 numbers, see face.js) until a microphone or file starts. */
@@ -83,7 +136,7 @@ function reportError(message) {
 
 async function ensureGraph() {
   if (!context) {
-    context = new AudioContext({ latencyHint: 'interactive' });
+    context = new AudioContext({ latencyHint: 'interactive', ...(contextRate ? { sampleRate: contextRate } : {}) });
     graphReady = (async () => {
       try {
         lipSync = await createLipSync(context, { model: modelBytes, wasmModule, calibrateSeconds: 0 });
@@ -108,27 +161,65 @@ async function ensureGraph() {
 
 function onLiveFace(face) {
   if (debug.state !== 'mic') return;
-  live.prev = live.cur ?? face;
-  live.cur = face;
-  live.arrivedAt = performance.now();
-  debug.liveFaces.push({ index: face.index, lipHeight: face.lipHeight, source: face.source, at: live.arrivedAt, contextTime: face.contextTime });
-  if (debug.liveFaces.length > 3000) debug.liveFaces.splice(0, 1000);
+  const at = performance.now();
+  live.clock.observe(face.streamTime, at);
+  live.track.push(face);
+  debug.liveFaces.push({
+    index: face.index, time: face.time, final: face.final, lipHeight: face.lipHeight, source: face.source, at,
+    contextTime: face.contextTime, streamTime: face.streamTime, calibration: face.calibration,
+  });
+  if (debug.liveFaces.length > 6000) debug.liveFaces.splice(0, 2000);
   showCalibration(face.calibration);
 }
 
 function showCalibration(progress) {
   debug.calibration = progress;
-  el.calProgress.value = progress;
-  const done = calibrationSkipped ? 'Skipped: adapting continuously.' : 'Calibrated.';
-  const text = progress >= 1 ? done : `Calibrating… ${Math.round(progress * 100)} %`;
-  if (el.calResult.textContent !== text) el.calResult.textContent = text;
-  el.skip.disabled = progress >= 1 || debug.state !== 'mic';
+  const adaptive = !debug.calibrating;
+  el.calProgress.value = adaptive ? 1 : progress;
+  let text;
+  if (!lipSync?.hasModel) text = 'No model: nothing to calibrate.';
+  else if (calibrationSkipped) text = 'Skipped: adapting continuously.';
+  else if (adaptive) text = 'Adapting continuously.';
+  else text = progress >= 1 ? 'Calibrated.' : `Calibrating… ${Math.round(progress * 100)} % (the face already follows you)`;
+  if (el.calResult.textContent !== text) {
+    el.calResult.textContent = text;
+    debug.calibrationTexts.push(text);
+  }
+  el.skip.disabled = adaptive || progress >= 1 || debug.state !== 'mic';
 }
 
 function onStats(stats) {
   debug.stats = { ...stats };
-  el.latency.textContent =
-    `Worklet cost: ${stats.meanMs.toFixed(3)} ms per 40 ms frame (p99 ${stats.p99Ms.toFixed(2)} ms).`;
+  const seconds = (stats.frames * 0.04).toFixed(0);
+  // A 1 ms clock resolves the mean over many frames, not a single frame's 99th percentile.
+  const spread = stats.clockStepMs > 0
+    ? `${stats.clock} in 1 ms steps, too coarse for a per-frame p99`
+    : `p99 ${stats.p99Ms.toFixed(2)} ms, ${stats.clock}`;
+  el.latency.textContent = `Worklet cost: ${stats.meanMs.toFixed(3)} ms per 40 ms frame (mean over ${seconds} s; ${spread}).`;
+}
+
+/** The lip height (y66 - y62) of a shape. */
+function lipHeightOf(s) {
+  return s[37] - s[29];
+}
+
+/** The live shape for the frame starting at `now` (performance.now() ms). */
+function liveShape(now) {
+  const streamTime = live.clock.at(now);
+  const drawn = live.track.shapeAt(streamTime);
+  if (drawnLog && drawn) {
+    const out = context.getOutputTimestamp?.();
+    drawnLog.push({
+      at: now, streamTime, lipHeight: lipHeightOf(drawn), outputContextTime: out?.contextTime ?? null,
+      outputPerformanceTime: out?.performanceTime ?? null, currentTime: context.currentTime,
+    });
+  }
+  return drawn;
+}
+
+function resetLive() {
+  live.track.reset();
+  live.clock.reset();
 }
 
 async function toggleMic() {
@@ -148,16 +239,19 @@ async function toggleMic() {
     const source = context.createMediaStreamSource(stream);
     mic = { stream, source };
     track.reset();
-    live.prev = live.cur = null;
+    resetLive();
     shapeOverride = null;
     debug.state = 'mic';
     calibrationSkipped = false;
+    debug.calibrating = lipSync.hasModel && CALIBRATE_SECONDS > 0;
+    debug.calibrationTexts = [];
     lipSync.reset({ calibrateSeconds: lipSync.hasModel ? CALIBRATE_SECONDS : undefined });
     source.connect(lipSync.input);
     el.mic.setAttribute('aria-pressed', 'true');
     el.mic.textContent = 'Stop microphone';
-    showCalibration(lipSync.hasModel ? 0 : 1);
-    setStatus(`Listening to the microphone at ${context.sampleRate} Hz.${lipSync.hasModel ? ' Speak for about 3 s to calibrate.' : ' No model: level meter only.'}`);
+    showCalibration(debug.calibrating ? 0 : 1);
+    const hint = debug.calibrating ? ` Speak for about ${CALIBRATE_SECONDS} s to calibrate.` : '';
+    setStatus(`Listening to the microphone at ${context.sampleRate} Hz.${lipSync.hasModel ? hint : ' No model: level meter only.'}`);
   } catch (err) {
     const messages = {
       NotAllowedError: 'Microphone permission was denied. Allow it in the browser to use the microphone.',
@@ -181,10 +275,14 @@ function stopMic() {
 }
 
 function skipCalibration() {
-  if (!mic || !lipSync?.hasModel) return;
+  if (!mic || !lipSync?.hasModel || !debug.calibrating) return;
+  // A new stream with adaptive means: the faces, levels and clock of the old one are dropped.
   lipSync.reset({ calibrateSeconds: 0 });
-  live.prev = live.cur = null;
+  track.reset();
+  resetLive();
+  debug.liveFaces = [];
   calibrationSkipped = true;
+  debug.calibrating = false;
   showCalibration(1);
   setStatus('Calibration skipped: the means adapt to your voice as you speak.');
 }
@@ -355,10 +453,7 @@ function currentShape(now) {
   if ((debug.state === 'file' || debug.state === 'paused' || debug.state === 'idle') && file?.result) {
     return fileShape(filePosition());
   }
-  if (debug.state === 'mic' && live.cur) {
-    const a = Math.min(1, (now - live.arrivedAt) / (FACE_SECONDS * 1000));
-    return mix(live.prev.shape, live.cur.shape, a);
-  }
+  if (debug.state === 'mic' && !live.track.empty) return liveShape(now);
   return synthesizer?.silenceShape ?? NEUTRAL_SHAPE;
 }
 

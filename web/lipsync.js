@@ -101,6 +101,7 @@ export class LipSyncNode {
       if (data.epoch !== this.epoch || !this.onface) return;
       const face = faceFromRecord(data.record);
       face.contextTime = data.contextTime;
+      face.streamTime = data.streamTime;
       face.calibration = data.calibration;
       this.onface(face);
     } else if (data.type === 'levels') {

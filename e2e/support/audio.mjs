@@ -43,6 +43,49 @@ export function makeSpeechWav() {
   return SPEECH_WAV;
 }
 
+/** A fake microphone whose first word ("Father", open from its first vowel) starts 0.3 s in. */
+export const FIRST_WORD_WAV = join(ARTIFACTS, 'first-word.wav');
+/** Where the first word of FIRST_WORD_WAV starts, and its words. */
+export const FIRST_WORD = { onset: 0.3, text: 'Father walked home along the harbour.', word: 'Father' };
+/** A fake microphone delivering digital silence. */
+export const SILENCE_WAV = join(ARTIFACTS, 'digital-silence.wav');
+
+/**
+ * Writes FIRST_WORD_WAV: 0.3 s of digital silence, the sentence (espeak-ng's leading silence cut
+ * at -50 dB), 1.5 s of silence. Returns the first word's end (s), from the word synthesised
+ * alone the same way.
+ */
+export function makeFirstWordWav() {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  const trimmed = (text, name, ends) => {
+    const raw = join(ARTIFACTS, `${name}-espeak.wav`);
+    const out = join(ARTIFACTS, `${name}.wav`);
+    const cut = ['silence', '1', '0.005', '-50d'];
+    const trailing = ends ? ['reverse', ...cut, 'reverse'] : [];
+    run('espeak-ng', ['-v', 'en', '-s', '150', '-w', raw, text]);
+    run('sox', [raw, '-r', '48000', '-c', '1', '-b', '16', out, ...cut, ...trailing, 'gain', '-n', '-3']);
+    rmSync(raw);
+    return out;
+  };
+  const sentence = trimmed(FIRST_WORD.text, 'first-word-sentence', false);
+  trimmed(FIRST_WORD.word, 'first-word-alone', true);
+  run('sox', [sentence, FIRST_WORD_WAV, 'pad', String(FIRST_WORD.onset), '1.5']);
+  return firstWordEnd();
+}
+
+/** The end (s) of FIRST_WORD_WAV's first word, as makeFirstWordWav measured it. */
+export function firstWordEnd() {
+  const word = readWav(join(ARTIFACTS, 'first-word-alone.wav'));
+  return FIRST_WORD.onset + word.samples.length / word.rate;
+}
+
+/** Writes SILENCE_WAV: 4 s of zeros at 48 kHz. */
+export function makeSilenceWav() {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  run('sox', ['-n', '-r', '48000', '-c', '1', '-b', '16', SILENCE_WAV, 'trim', '0', '4']);
+  return SILENCE_WAV;
+}
+
 /** Reads a PCM 16-bit WAV into mono floats (channel 0). */
 export function readWav(path) {
   const buf = readFileSync(path);

@@ -7,21 +7,26 @@
 // clone happens inside postMessage). process() never throws: the first error is reported through
 // the port and the processor goes quiet.
 //
-// Timing: the worklet's only clock is Date.now() (1 ms steps), so the cost is measured over
-// batches of TIMING_QUANTA quanta and divided by the 40 ms face frames the batch covered. The
-// page gets the mean and the 99th percentile of those per-frame costs once a second.
+// Timing: every quantum's work (meter, engine, messages) is timed and summed per 40 ms of audio
+// (counted in samples, not by a clock). The clock is performance.now() where the worklet has it;
+// Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, but
+// with the quantum starting at a random point of the millisecond its expected value is the true
+// cost, so the mean over many frames resolves it (the 99th percentile of single frames does not,
+// and the statistics say which clock they used). The page gets both about once a second.
 
 import './polyfill.js';
 import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
 
 /** Levels per message to the page: 5 x 10 ms keeps the meter smooth at 20 messages/s. */
 const LEVELS_PER_MESSAGE = 5;
-/** Quanta per timing batch: 32 x 128 samples = 85 ms at 48 kHz, about two face frames. */
-const TIMING_QUANTA = 32;
-/** Batches kept for the statistics (about 8.5 s at 48 kHz). */
-const TIMING_HISTORY = 100;
+/** 40 ms frames kept for the statistics (10 s). */
+const TIMING_HISTORY = 250;
 /** Quanta between statistics messages (about one second at 48 kHz). */
 const STATS_QUANTA = 375;
+/** The best clock the worklet has, in ms. */
+const clock = typeof globalThis.performance?.now === 'function'
+  ? { now: () => globalThis.performance.now(), name: 'performance.now()', stepMs: 0 }
+  : { now: Date.now, name: 'Date.now()', stepMs: 1 };
 
 class LipsyncProcessor extends AudioWorkletProcessor {
   constructor(options) {
@@ -37,16 +42,24 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.message = { type: 'levels', epoch: 0, first: 0, count: 0, levels: this.batch };
     this.epoch = 0;
     this.modelBytes = null;
+    this.streamFrames = 0;
     this.timing = {
       costs: new Float64Array(TIMING_HISTORY),
       sorted: new Float64Array(TIMING_HISTORY),
       count: 0,
-      batchMs: 0,
-      batchQuanta: 0,
-      batchSamples: 0,
+      frameMs: 0,
+      frameSamples: 0,
+      // Session sums: all the work, and the part spent posting messages.
+      totalMs: 0,
+      postMs: 0,
+      totalFrames: 0,
+      samplesPerFrame: 0.04 * sampleRate,
       quantaSinceStats: 0,
     };
-    this.statsMessage = { type: 'stats', meanMs: 0, p99Ms: 0, batches: 0, dropped: 0, calibration: 1 };
+    this.statsMessage = {
+      type: 'stats', meanMs: 0, p99Ms: 0, frames: 0, batches: 0, dropped: 0, calibration: 1, clock: clock.name, clockStepMs: clock.stepMs,
+      sessionMs: 0, postMs: 0,
+    };
     this.port.onmessage = (event) => this.onMessage(event.data);
     try {
       const opts = options?.processorOptions ?? {};
@@ -62,7 +75,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.stride = faceStride();
       this.faceRecord = new Float32Array(this.stride);
       this.faceMessage = {
-        type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, calibration: 1, record: this.faceRecord,
+        type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, streamTime: 0, calibration: 1, record: this.faceRecord,
       };
       if (opts.model instanceof Uint8Array) {
         // A bad model leaves the meter running; the page hears about it once.
@@ -110,6 +123,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.meter.reset();
         this.nextFrame = 0;
         this.batchCount = 0;
+        this.streamFrames = 0;
         this.epoch = data.epoch;
         this.message.epoch = data.epoch;
         this.faceMessage.epoch = data.epoch;
@@ -119,6 +133,11 @@ class LipsyncProcessor extends AudioWorkletProcessor {
           this.synth.reset();
         }
         this.timing.count = 0;
+        this.timing.frameMs = 0;
+        this.timing.frameSamples = 0;
+        this.timing.totalMs = 0;
+        this.timing.postMs = 0;
+        this.timing.totalFrames = 0;
       }
     } catch (err) {
       this.fail(err, 'reset');
@@ -131,9 +150,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       const input = inputs[0];
       // No source connected: the input has no channels; the engine waits.
       if (input !== undefined && input.length > 0) {
-        const started = Date.now();
+        const started = clock.now();
         this.consume(input[0]);
-        this.account(Date.now() - started, input[0].length);
+        this.account(clock.now() - started, input[0].length);
       }
     } catch (err) {
       this.fail(err, 'process');
@@ -153,18 +172,27 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   }
 
   consumeBlock(block, length) {
+    this.streamFrames += length;
     this.refreshView();
     this.view.set(block);
     const completed = this.meter.process(length);
     for (let i = 0; i < completed; i++) {
       this.batch[this.batchCount++] = this.meter.level(i);
       this.nextFrame++;
-      if (this.batchCount === LEVELS_PER_MESSAGE) this.flush();
+      if (this.batchCount === LEVELS_PER_MESSAGE) {
+        const posting = clock.now();
+        this.flush();
+        this.timing.postMs += clock.now() - posting;
+      }
     }
     if (this.synth) {
       this.synthView.set(block);
       const faces = this.synth.process(length);
-      if (faces > 0) this.postFaces(faces);
+      if (faces > 0) {
+        const posting = clock.now();
+        this.postFaces(faces);
+        this.timing.postMs += clock.now() - posting;
+      }
     }
   }
 
@@ -178,24 +206,25 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.faceMessage.index = index;
       this.faceMessage.time = index * 0.04;
       this.faceMessage.contextTime = currentTime;
+      this.faceMessage.streamTime = this.streamFrames / sampleRate;
       this.faceMessage.calibration = this.synth.calibration_progress();
       this.port.postMessage(this.faceMessage);
     }
   }
 
-  /** Adds one quantum's cost to the current batch; closes batches and sends statistics. */
+  /** Adds one quantum's cost to the current 40 ms frame; closes frames and sends statistics. */
   account(ms, samples) {
     const t = this.timing;
-    t.batchMs += ms;
-    t.batchQuanta++;
-    t.batchSamples += samples;
-    if (t.batchQuanta === TIMING_QUANTA) {
-      const frames = t.batchSamples / (0.04 * sampleRate);
-      t.costs[t.count % TIMING_HISTORY] = t.batchMs / frames;
+    t.frameMs += ms;
+    t.totalMs += ms;
+    t.frameSamples += samples;
+    if (t.frameSamples >= t.samplesPerFrame) {
+      // The quantum that crosses a frame boundary counts in the frame it completes.
+      t.costs[t.count % TIMING_HISTORY] = t.frameMs;
       t.count++;
-      t.batchMs = 0;
-      t.batchQuanta = 0;
-      t.batchSamples = 0;
+      t.totalFrames++;
+      t.frameMs = 0;
+      t.frameSamples -= t.samplesPerFrame;
     }
     t.quantaSinceStats++;
     if (t.quantaSinceStats >= STATS_QUANTA && t.count > 0) {
@@ -217,6 +246,10 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     const m = this.statsMessage;
     m.meanMs = sum / n;
     m.p99Ms = window[Math.min(n - 1, Math.ceil(0.99 * n) - 1)];
+    m.frames = n;
+    // Means per 40 ms over the whole session: the 1 ms clock's steps average out over it.
+    m.sessionMs = t.totalMs / t.totalFrames;
+    m.postMs = t.postMs / t.totalFrames;
     m.batches = t.count;
     m.dropped = this.synth ? this.synth.dropped() : 0;
     m.calibration = this.synth ? this.synth.calibration_progress() : 1;

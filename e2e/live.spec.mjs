@@ -1,0 +1,155 @@
+// The microphone as a new user meets it: the drawn mouth opens during the first word, in the
+// calibrated and the adaptive mode, stays shut on a microphone that delivers digital silence,
+// and keeps working when a new AudioContext runs at another sample rate. Each input is its own
+// fake microphone, so each describe block launches its own browser.
+import { expect, test } from '@playwright/test';
+import { FIRST_WORD, FIRST_WORD_WAV, SILENCE_WAV, firstWordEnd } from './support/audio.mjs';
+import { launchWith } from './support/browser.mjs';
+
+/** How much wider than closed the drawn inner lips must be to count as open (eye-corner units;
+ * the model's open vowels reach 0.15-0.3). */
+const OPEN_BY = 0.05;
+/** A level (dBFS) above which the first word has begun. */
+const ONSET_DB = -40;
+
+function watchConsole(page) {
+  const problems = [];
+  page.on('console', (msg) => {
+    if (msg.type() === 'error') problems.push(msg.text());
+  });
+  page.on('pageerror', (err) => problems.push(String(err)));
+  return problems;
+}
+
+async function startMicrophone(page, query = '') {
+  await page.goto(`/${query}`);
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+  await page.evaluate(() => window.lipsync.recordDrawn());
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+}
+
+/** Waits until the worklet has consumed `seconds` of the stream; returns what the page saw. */
+async function record(page, seconds) {
+  await expect
+    .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 30_000 })
+    .toBeGreaterThan(seconds);
+  return page.evaluate(() => ({
+    drawn: window.lipsync.takeDrawn(),
+    faces: window.lipsync.liveFaces.slice(),
+    levels: window.lipsync.levels(),
+    closed: window.lipsync.closedLipHeight(),
+    errors: window.lipsync.errors,
+    sampleRate: window.lipsync.sampleRate,
+    texts: window.lipsync.calibrationTexts,
+  }));
+}
+
+/** Stream time (s) of the first 10 ms level above ONSET_DB. */
+function soundOnset(levels) {
+  const k = levels.findIndex((rms) => rms > 0 && 20 * Math.log10(rms) > ONSET_DB);
+  return k < 0 ? null : k / 100;
+}
+
+/** The drawn mouth while the first word is heard: onset, the widest drawn, and when. */
+function firstWord(run) {
+  const onset = soundOnset(run.levels);
+  expect(onset, 'the fake microphone delivered no sound').not.toBeNull();
+  // Chromium starts the fake microphone's file when capture starts: the word must come near
+  // 0.3 s of the stream, or this run would not test a cold start.
+  expect(onset).toBeGreaterThan(FIRST_WORD.onset - 0.1);
+  expect(onset).toBeLessThan(FIRST_WORD.onset + 0.25);
+  const end = onset + (firstWordEnd() - FIRST_WORD.onset);
+  const during = run.drawn.filter((d) => d.streamTime >= onset && d.streamTime <= end);
+  const before = run.drawn.filter((d) => d.streamTime < onset - 0.05);
+  const widest = during.reduce((best, d) => (d.lipHeight > best.lipHeight ? d : best), { lipHeight: -Infinity });
+  return { onset, end, during, before, widest };
+}
+
+function expectOpensDuringFirstWord(run, label) {
+  const { onset, end, during, before, widest } = firstWord(run);
+  const opensAt = during.find((d) => d.lipHeight >= run.closed + OPEN_BY);
+  console.log(
+    `${label}: word ${onset.toFixed(2)}-${end.toFixed(2)} s of the stream, ${during.length} frames drawn in it; ` +
+      `closed ${run.closed.toFixed(3)}, widest drawn ${widest.lipHeight.toFixed(3)} at ${widest.streamTime?.toFixed(3)} s; ` +
+      `open from ${opensAt ? `${((opensAt.streamTime - onset) * 1000).toFixed(0)} ms after the onset` : 'never'}`,
+  );
+  expect(during.length).toBeGreaterThan(5);
+  expect(opensAt, `${label}: the drawn mouth stayed shut through "${FIRST_WORD.word}"`).toBeTruthy();
+  // Shut before the word (a few frames of the cold start's first faces may precede it).
+  for (const d of before) expect(d.lipHeight).toBeLessThan(run.closed + 0.02);
+  expect(run.errors).toEqual([]);
+  return opensAt;
+}
+
+test.describe('a speech file whose first word begins 0.3 s in', () => {
+  test.use({ launchOptions: launchWith(FIRST_WORD_WAV) });
+
+  test('calibrated mode: the drawn mouth opens during the first word while calibrating', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page);
+    const run = await record(page, firstWordEnd() + 0.5);
+    const opensAt = expectOpensDuringFirstWord(run, 'calibrated');
+    // The calibration refines while the face moves: the face that opened it was still calibrating.
+    const face = run.faces.findLast((f) => f.streamTime <= opensAt.streamTime);
+    expect(face.calibration).toBeLessThan(1);
+    expect(run.texts.some((t) => /Calibrating/.test(t))).toBe(true);
+    expect(problems).toEqual([]);
+  });
+
+  test('adaptive mode (?calibrate=0): the drawn mouth opens during the first word', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page, '?calibrate=0');
+    await expect(page.locator('#calibration-result')).toHaveText('Adapting continuously.');
+    const run = await record(page, firstWordEnd() + 0.5);
+    expectOpensDuringFirstWord(run, 'adaptive');
+    // Adaptive means from the first face: nothing waits for a calibration.
+    expect(run.faces.every((f) => f.calibration === 1)).toBe(true);
+    expect(run.texts.some((t) => /Calibrating/.test(t))).toBe(false);
+    expect(problems).toEqual([]);
+  });
+
+  test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page);
+    const first = await record(page, firstWordEnd() + 0.3);
+    expectOpensDuringFirstWord(first, `first session at ${first.sampleRate} Hz`);
+    await page.getByRole('button', { name: 'Stop microphone' }).click();
+    const rate = first.sampleRate === 22050 ? 16000 : 22050;
+    await page.evaluate((sampleRate) => window.lipsync.restartAudio({ sampleRate }), rate);
+    await page.evaluate(() => window.lipsync.recordDrawn());
+    await page.getByRole('button', { name: 'Start microphone' }).click();
+    await expect(page.locator('#status')).toHaveText(new RegExp(`Listening to the microphone at ${rate} Hz`));
+    const second = await record(page, firstWordEnd() + 0.3);
+    expect(second.sampleRate).toBe(rate);
+    expectOpensDuringFirstWord(second, `second session at ${rate} Hz`);
+    // 25 decisions per second of audio, none missing.
+    const finals = second.faces.filter((f) => f.final !== false);
+    const gaps = finals.slice(1).filter((f, i) => f.index !== finals[i].index + 1);
+    expect(gaps).toEqual([]);
+    const seconds = finals.at(-1).streamTime - finals[0].streamTime;
+    expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
+    expect(problems).toEqual([]);
+  });
+});
+
+test.describe('a microphone that delivers digital silence', () => {
+  test.use({ launchOptions: launchWith(SILENCE_WAV) });
+
+  for (const [mode, query] of [['calibrated', ''], ['adaptive', '?calibrate=0']]) {
+    test(`${mode}: the mouth stays closed and nothing fails`, async ({ page }) => {
+      const problems = watchConsole(page);
+      await startMicrophone(page, query);
+      const run = await record(page, 3);
+      expect(run.levels.length).toBeGreaterThan(250);
+      expect(Math.max(...run.levels)).toBe(0);
+      expect(run.faces.length).toBeGreaterThan(60);
+      for (const f of run.faces) expect(Math.abs(f.lipHeight - run.closed)).toBeLessThan(0.01);
+      expect(run.drawn.length).toBeGreaterThan(30);
+      for (const d of run.drawn) expect(Math.abs(d.lipHeight - run.closed)).toBeLessThan(0.01);
+      expect(run.errors).toEqual([]);
+      expect(problems).toEqual([]);
+      await expect(page.locator('#status')).toHaveText(/Listening/);
+    });
+  }
+});
