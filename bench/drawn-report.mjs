@@ -26,6 +26,10 @@ export function drawnLines(d) {
     const threads = (s.audioThreads ?? []).map((t) => `${t.comm} ${f(t.cpuMsPer40, 3)} ms`).join(', ') || 'not found';
     lines.push(`worklet while drawing (${name}): ${f(w.meanMs, 3)} ms per 40 ms (mean of ${w.frames} frames, ${w.clock}), p99 ${f(w.p99Ms, 2)} ms${w.clockStepMs ? ' (1 ms clock: not resolved)' : ''}; whole session ${f(w.sessionMs, 3)} ms = meter and engine ${f(w.computeMs, 3)} + messages ${f(w.postMs, 3)}; audio thread CPU (schedstat): ${threads}`);
   }
+  const rp = d.grid?.processorReplay;
+  if (rp?.perFrameMs) {
+    lines.push(`the page's processor replayed quantum by quantum in a Worker of the drawing page (performance.now(), ${rp.rate} Hz, ${rp.frames} frames of 40 ms): mean ${f(rp.perFrameMs.mean, 3)} ms, p50 ${f(rp.perFrameMs.p50, 3)}, p99 ${f(rp.perFrameMs.p99, 3)}, max ${f(rp.perFrameMs.max, 2)} ms; ${rp.messages} messages; the same quanta back to back: mean ${f(rp.tight?.perFrameMs.mean, 3)} ms, p99 ${f(rp.tight?.perFrameMs.p99, 3)} ms`);
+  } else if (rp?.error) lines.push(`processor replay failed: ${rp.error.split('\n')[0]}`);
   const at = d.audioThread;
   if (at) {
     const engine = at.engineGrid?.cpuMsPer40 ?? at.engineAah?.cpuMsPer40;

@@ -13,7 +13,7 @@
 //   the audio thread's CPU time from /proc (scheduler nanoseconds, a clock that resolves it).
 import { spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, readFileSync, readdirSync } from 'node:fs';
-import { join } from 'node:path';
+import { basename, join } from 'node:path';
 import { startAppServer } from './serve.mjs';
 import { piecewiseAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
 import {
@@ -160,13 +160,14 @@ function threadCosts(threads, before, after, streamSeconds) {
  * One microphone session of `seconds` (audio clock) on the demo page with `wav` as the fake
  * microphone. Returns what the page recorded.
  */
-function session({ work, wav, seconds, query, modelDir = join(work, 'models'), ...where }) {
+function session({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ...where }) {
   return withPage({ ...where, wav, modelDir }, async (page, url) => {
     await page.goto(`${url}/index.html${query}`);
     await page.waitForFunction(() => /Ready/.test(document.getElementById('status').textContent), null, { timeout: 30_000 });
     await page.evaluate(() => window.lipsync.recordDrawn());
     await page.click('#mic-button');
     await page.waitForFunction(() => window.lipsync.levels().length > 10, null, { timeout: 20_000 });
+    if (replay) await startReplay(page, basename(wav), seconds);
     const audioThreads = audioThreadsOf(wav);
     const cpuStart = audioThreads.map(threadCpuNs);
     const startAudio = await page.evaluate(() => window.lipsync.levels().length / 100);
@@ -200,8 +201,39 @@ function session({ work, wav, seconds, query, modelDir = join(work, 'models'), .
       frames: window.lipsync.frames,
     }));
     const streamSeconds = audio - startAudio;
-    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, ...end };
+    const replayed = replay ? await (await page.waitForFunction(() => window.benchReplay, null, { timeout: 60_000 })).jsonValue() : null;
+    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed, ...end };
   });
+}
+
+/**
+ * Starts bench/web/processor-replay.js in the page: the page's own worklet processor, fed `wav`
+ * (served from bench/.work) quantum by quantum at the real-time pace for `seconds`, timed with
+ * performance.now(); the result lands in window.benchReplay.
+ */
+function startReplay(page, wavName, seconds) {
+  return page.evaluate(async ({ wavName, seconds }) => {
+    const [module, model, bytes] = await Promise.all([
+      WebAssembly.compileStreaming(fetch('/pkg/lipsync_hmm_bg.wasm')),
+      fetch('/models/default.lsm').then((r) => r.arrayBuffer()).then((b) => new Uint8Array(b)),
+      fetch(`/work/${wavName}`).then((r) => r.arrayBuffer()),
+    ]);
+    // 16-bit mono PCM as sox writes it: the data chunk after the 44-byte header.
+    const view = new DataView(bytes);
+    const rate = view.getUint32(24, true);
+    const samples = new Float32Array((bytes.byteLength - 44) / 2);
+    for (let i = 0; i < samples.length; i++) samples[i] = view.getInt16(44 + 2 * i, true) / 32768;
+    const worker = new Worker('/bench/processor-replay.js', { type: 'module' });
+    const channel = new MessageChannel();
+    let messages = 0;
+    channel.port2.onmessage = () => messages++;
+    window.benchReplay = null;
+    worker.onmessage = ({ data }) => {
+      window.benchReplay = data.error ? { error: data.error } : { ...data.result, messages, rate };
+      worker.terminate();
+    };
+    worker.postMessage({ cmd: 'run', module, model, samples, rate, seconds, port: channel.port1 }, [channel.port1]);
+  }, { wavName, seconds });
 }
 
 /**
@@ -340,7 +372,9 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   if (existsSync(join(corpus, 'index.csv'))) {
     const grid = gridInput(corpus, work, quick ? 4 : GRID_CLIPS, split);
     log(`drawn: ${grid.clips.length} GRID ${split} clips, ${grid.seconds.toFixed(1)} s through the page's microphone`);
-    out.grid = analyseSession(await session({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log }), 'speech', grid);
+    const played = await session({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true });
+    out.grid = analyseSession(played, 'speech', grid);
+    out.grid.processorReplay = played.replayed;
   } else {
     out.grid = { skipped: `no corpus at ${corpus}` };
     log(`drawn: GRID part skipped, no corpus at ${corpus} (pass --corpus DIR)`);
@@ -352,7 +386,7 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   log(`drawn: audio-thread CPU of the graph alone and of the meter-only page, ${seconds} s each`);
   const emptyModels = join(work, 'no-models');
   mkdirSync(emptyModels, { recursive: true });
-  const graph = await graphOnly({ repo, pkgDir, webDir, wav: control, seconds, log });
+  const graph = await graphOnly({ repo, pkgDir, webDir, modelDir: emptyModels, wav: control, seconds, log });
   const meter = await session({ repo, work, pkgDir, webDir, wav: control, seconds, query, log, modelDir: emptyModels });
   out.audioThread = {
     graphOnly: { sampleRate: graph.sampleRate, seconds: graph.seconds, cpuMsPer40: sumCpu(graph.threads) },

@@ -65,11 +65,13 @@ function benchMounts(repoRoot, pkgDir) {
 }
 
 /** The demo page itself (`webDir`, default web/), with the bench's wasm build and `modelDir` as
- * /models/. */
+ * /models/, and bench/web and the run's files at /bench/ and /work/ for the bench's own code. */
 export function startAppServer(repoRoot, pkgDir, modelDir, webDir = join(repoRoot, 'web')) {
   return startServer(repoRoot, pkgDir, [
     { prefix: '/pkg/', dir: join(repoRoot, pkgDir) },
     { prefix: '/models/', dir: modelDir },
+    { prefix: '/bench/', dir: join(repoRoot, 'bench/web') },
+    { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },
     { prefix: '/', dir: webDir },
   ]);
 }

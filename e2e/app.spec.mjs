@@ -7,15 +7,7 @@ import { join } from 'node:path';
 import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
 import { mouthPixels } from './support/mouth.mjs';
-
-function watchConsole(page) {
-  const problems = [];
-  page.on('console', (msg) => {
-    if (msg.type() === 'error') problems.push(msg.text());
-  });
-  page.on('pageerror', (err) => problems.push(String(err)));
-  return problems;
-}
+import { watchConsole } from './support/live.mjs';
 
 async function openPage(page) {
   await page.goto('/');
@@ -106,8 +98,8 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
   console.log(
     `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
-      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.meanMs.toFixed(3)} ms ` +
-      `per frame mean, p99 ${run.stats.p99Ms.toFixed(2)} ms over ${run.stats.batches} batches`,
+      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.sessionMs.toFixed(3)} ms ` +
+      `per frame over the session (${run.stats.clock}, of which ${run.stats.postMs.toFixed(3)} ms posting messages)`,
   );
   const gaps = faces.slice(1).map((f, i) => f.index - faces[i].index).filter((d) => d !== 1);
   const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
@@ -126,7 +118,12 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(speech.length).toBeGreaterThan(50);
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
   expect(run.stats.dropped).toBe(0);
-  expect(run.stats.meanMs).toBeLessThan(40);
+  // The worklet's cost per 40 ms, mean over the session (bench/README.md has the benchmark): a
+  // loose ceiling at 10x the 0.1 ms target, as a regression guard. Chromium's worklet only has
+  // Date.now(), whose 1 ms steps make a single reading noisy, so the guard is not closer.
+  expect(run.stats.clock).toMatch(/now\(\)/);
+  expect(run.stats.frames).toBeGreaterThan(100);
+  expect(run.stats.sessionMs).toBeLessThan(1);
   // The mouth on the canvas moved while speaking, and its opening follows the lip height
   // of the live face drawn (the samples land wherever the load lets them, so the test asks
   // for agreement with the drawn face, not for a fixed fraction of the widest opening seen).

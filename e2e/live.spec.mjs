@@ -1,49 +1,16 @@
 // The microphone as a new user meets it: the drawn mouth opens during the first word, in the
-// calibrated and the adaptive mode, stays shut on a microphone that delivers digital silence,
-// and keeps working when a new AudioContext runs at another sample rate. Each input is its own
-// fake microphone, so each describe block launches its own browser.
+// calibrated and the adaptive mode, and keeps working when a new AudioContext runs at another
+// sample rate (e2e/live-silence.spec.mjs: a microphone delivering digital silence).
 import { expect, test } from '@playwright/test';
-import { FIRST_WORD, FIRST_WORD_WAV, SILENCE_WAV, firstWordEnd } from './support/audio.mjs';
+import { FIRST_WORD, FIRST_WORD_WAV, firstWordEnd } from './support/audio.mjs';
 import { launchWith } from './support/browser.mjs';
+import { record, startMicrophone, watchConsole } from './support/live.mjs';
 
 /** How much wider than closed the drawn inner lips must be to count as open (eye-corner units;
  * the model's open vowels reach 0.15-0.3). */
 const OPEN_BY = 0.05;
 /** A level (dBFS) above which the first word has begun. */
 const ONSET_DB = -40;
-
-function watchConsole(page) {
-  const problems = [];
-  page.on('console', (msg) => {
-    if (msg.type() === 'error') problems.push(msg.text());
-  });
-  page.on('pageerror', (err) => problems.push(String(err)));
-  return problems;
-}
-
-async function startMicrophone(page, query = '') {
-  await page.goto(`/${query}`);
-  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
-  await page.evaluate(() => window.lipsync.recordDrawn());
-  await page.getByRole('button', { name: 'Start microphone' }).click();
-  await expect(page.locator('#status')).toHaveText(/Listening/);
-}
-
-/** Waits until the worklet has consumed `seconds` of the stream; returns what the page saw. */
-async function record(page, seconds) {
-  await expect
-    .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 30_000 })
-    .toBeGreaterThan(seconds);
-  return page.evaluate(() => ({
-    drawn: window.lipsync.takeDrawn(),
-    faces: window.lipsync.liveFaces.slice(),
-    levels: window.lipsync.levels(),
-    closed: window.lipsync.closedLipHeight(),
-    errors: window.lipsync.errors,
-    sampleRate: window.lipsync.sampleRate,
-    texts: window.lipsync.calibrationTexts,
-  }));
-}
 
 /** Stream time (s) of the first 10 ms level above ONSET_DB. */
 function soundOnset(levels) {
@@ -82,9 +49,10 @@ function expectOpensDuringFirstWord(run, label) {
   return opensAt;
 }
 
-test.describe('a speech file whose first word begins 0.3 s in', () => {
-  test.use({ launchOptions: launchWith(FIRST_WORD_WAV) });
+// Chromium takes its fake microphone's file at launch: this file's tests get their own browser.
+test.use({ launchOptions: launchWith(FIRST_WORD_WAV) });
 
+test.describe('a speech file whose first word begins 0.3 s in', () => {
   test('calibrated mode: the drawn mouth opens during the first word while calibrating', async ({ page }) => {
     const problems = watchConsole(page);
     await startMicrophone(page);
@@ -131,25 +99,4 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
     expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
     expect(problems).toEqual([]);
   });
-});
-
-test.describe('a microphone that delivers digital silence', () => {
-  test.use({ launchOptions: launchWith(SILENCE_WAV) });
-
-  for (const [mode, query] of [['calibrated', ''], ['adaptive', '?calibrate=0']]) {
-    test(`${mode}: the mouth stays closed and nothing fails`, async ({ page }) => {
-      const problems = watchConsole(page);
-      await startMicrophone(page, query);
-      const run = await record(page, 3);
-      expect(run.levels.length).toBeGreaterThan(250);
-      expect(Math.max(...run.levels)).toBe(0);
-      expect(run.faces.length).toBeGreaterThan(60);
-      for (const f of run.faces) expect(Math.abs(f.lipHeight - run.closed)).toBeLessThan(0.01);
-      expect(run.drawn.length).toBeGreaterThan(30);
-      for (const d of run.drawn) expect(Math.abs(d.lipHeight - run.closed)).toBeLessThan(0.01);
-      expect(run.errors).toEqual([]);
-      expect(problems).toEqual([]);
-      await expect(page.locator('#status')).toHaveText(/Listening/);
-    });
-  }
 });

@@ -190,12 +190,12 @@ function showCalibration(progress) {
 
 function onStats(stats) {
   debug.stats = { ...stats };
-  const seconds = (stats.frames * 0.04).toFixed(0);
-  // A 1 ms clock resolves the mean over many frames, not a single frame's 99th percentile.
+  const seconds = (stats.batches * 0.04).toFixed(0);
+  // A 1 ms clock only resolves a mean over many frames, not a single frame's 99th percentile.
   const spread = stats.clockStepMs > 0
-    ? `${stats.clock} in 1 ms steps, too coarse for a per-frame p99`
-    : `p99 ${stats.p99Ms.toFixed(2)} ms, ${stats.clock}`;
-  el.latency.textContent = `Worklet cost: ${stats.meanMs.toFixed(3)} ms per 40 ms frame (mean over ${seconds} s; ${spread}).`;
+    ? `${stats.clock}: 1 ms steps, no per-frame p99`
+    : `p99 ${stats.p99Ms.toFixed(2)} ms over the last ${(stats.frames * 0.04).toFixed(0)} s, ${stats.clock}`;
+  el.latency.textContent = `Worklet cost: ${stats.sessionMs.toFixed(3)} ms per 40 ms frame (mean over ${seconds} s; ${spread}).`;
 }
 
 /** The lip height (y66 - y62) of a shape. */

@@ -98,7 +98,10 @@ export class LipSyncNode {
 
   dispatch(data) {
     if (data.type === 'face') {
-      if (data.epoch !== this.epoch || !this.onface) return;
+      if (data.epoch !== this.epoch) return;
+      // The levels completed since the last message travel with the face.
+      if (data.levelsCount > 0) this.onlevels?.(data.levelsFirst, data.levels, data.levelsCount);
+      if (!this.onface) return;
       const face = faceFromRecord(data.record);
       face.contextTime = data.contextTime;
       face.streamTime = data.streamTime;

@@ -17,7 +17,9 @@
 import './polyfill.js';
 import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
 
-/** Levels per message to the page: 5 x 10 ms keeps the meter smooth at 20 messages/s. */
+/** Levels ride on the next face message (one message instead of two: posting costs the audio
+ * thread more than the meter). Without faces (no model) a message carries 5 x 10 ms, 20 a
+ * second, which keeps the meter smooth. */
 const LEVELS_PER_MESSAGE = 5;
 /** 40 ms frames kept for the statistics (10 s). */
 const TIMING_HISTORY = 250;
@@ -76,6 +78,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.faceRecord = new Float32Array(this.stride);
       this.faceMessage = {
         type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, streamTime: 0, calibration: 1, record: this.faceRecord,
+        levelsFirst: 0, levelsCount: 0, levels: this.batch,
       };
       if (opts.model instanceof Uint8Array) {
         // A bad model leaves the meter running; the page hears about it once.
@@ -208,7 +211,10 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.faceMessage.contextTime = currentTime;
       this.faceMessage.streamTime = this.streamFrames / sampleRate;
       this.faceMessage.calibration = this.synth.calibration_progress();
+      this.faceMessage.levelsFirst = this.nextFrame - this.batchCount;
+      this.faceMessage.levelsCount = this.batchCount;
       this.port.postMessage(this.faceMessage);
+      this.batchCount = 0;
     }
   }
 
