@@ -5,7 +5,7 @@ const f = (x, d = 1) => (x === null || x === undefined || !Number.isFinite(x) ? 
 /** The drawn-mouth table. */
 export function drawnLines(d) {
   if (!d) return [];
-  const lines = ['', `drawn mouth, demo page in headless Chromium (${d.aah?.sampleRate ?? '?'} Hz, ${f(d.aah?.drawnFps, 0)} drawn frames/s; audible clock = getOutputTimestamp(), render clock ${f(d.aah?.renderAheadOfAudibleMs, 1)} ms ahead)`];
+  const lines = ['', `drawn mouth, demo page in headless Chromium (${d.aah?.sampleRate ?? '?'} Hz, ${f(d.aah?.drawnFps, 0)} drawn frames/s; audible clock = getOutputTimestamp(), render clock ${f(d.aah?.renderAheadOfAudibleMs, 1)} ms ahead; load average ${f(d.loadAverageBefore?.[0], 1)} before, ${f(d.loadAverageAfter?.[0], 1)} after)`];
   lines.push('| figure | audible clock | render clock |', '|---|---:|---:|');
   const a = d.aah;
   if (a?.drawn) {

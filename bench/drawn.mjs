@@ -13,6 +13,7 @@
 //   the audio thread's CPU time from /proc (scheduler nanoseconds, a clock that resolves it).
 import { spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, readFileSync, readdirSync } from 'node:fs';
+import { loadavg } from 'node:os';
 import { basename, join } from 'node:path';
 import { startAppServer } from './serve.mjs';
 import { piecewiseAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
@@ -364,7 +365,7 @@ function analyseSession(s, kind, input) {
 export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, quick = false, query = '', split = 'test', webDir, log = console.log }) {
   mkdirSync(join(work, 'models'), { recursive: true });
   copyFileSync(model, join(work, 'models', 'default.lsm'));
-  const out = { generatedAt: new Date().toISOString(), query, clockNote: 'audible = getOutputTimestamp(); render = the page\'s drawing clock (audio consumed by the worklet)' };
+  const out = { generatedAt: new Date().toISOString(), loadAverageBefore: loadavg(), query, clockNote: 'audible = getOutputTimestamp(); render = the page\'s drawing clock (audio consumed by the worklet)' };
   const bursts = { wav: join(work, 'aah_bursts48.wav'), bursts: inputs.aah.bursts };
   const burstSeconds = readWav(bursts.wav).samples.length / RATE;
   log(`drawn: "aah" bursts, ${burstSeconds.toFixed(1)} s through the page's microphone`);
@@ -394,5 +395,6 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
     engineAah: { cpuMsPer40: sumCpu(out.aah.audioThreads) },
     engineGrid: out.grid.audioThreads ? { cpuMsPer40: sumCpu(out.grid.audioThreads) } : null,
   };
+  out.loadAverageAfter = loadavg();
   return out;
 }
