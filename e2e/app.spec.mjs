@@ -1,8 +1,8 @@
 // The lip-sync app: model loading, live lip sync from the (fake) microphone, file mode against
-// the command line, exports, errors that leave the page working, and the screenshot for the docs.
+// the command line, exports, errors that leave the page working, and the screenshot (npm run screenshot copies it to the docs).
 import { expect, test } from '@playwright/test';
 import { execFileSync } from 'node:child_process';
-import { copyFileSync, readFileSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
@@ -267,13 +267,11 @@ test('playback: pause, seek and the face follows the track at the audio clock', 
   console.log(`mouth interior: open frame ${open.toFixed(4)}, at 0.3 s ${closed.toFixed(4)}`);
   expect(open).toBeGreaterThan(0.01);
   expect(closed).toBeLessThan(open * 0.2);
-  // Back to the open frame for the docs' screenshot.
+  // Back to the open frame for the screenshot (`npm run screenshot` copies it to the docs).
   await page.locator('#seek').fill(String(seconds));
   await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
   await page.waitForTimeout(100);
-  const shot = join(REPO_ROOT, 'test-results', 'screenshot-open-mouth.png');
-  await page.screenshot({ path: shot, fullPage: true });
-  copyFileSync(shot, join(REPO_ROOT, 'docs', 'screenshot.png'));
+  await page.screenshot({ path: join(REPO_ROOT, 'test-results', 'screenshot.png'), fullPage: true });
   await page.getByRole('button', { name: 'Play' }).click();
   await expect(page.locator('#status')).toHaveText(/Playing/);
 });
@@ -313,7 +311,7 @@ test('a corrupt model shows an error; the microphone and meter still work', asyn
     await route.fulfill({ status: 200, contentType: 'application/octet-stream', body: broken });
   });
   await page.goto('/');
-  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: model file is corrupted \(checksum [0-9a-f]{8}, expected [0-9a-f]{8}\)/, { timeout: 20_000 });
   console.log(`corrupt model: ${await page.locator('#model-status').textContent()}`);
   await expect(page.locator('#status')).toHaveText(/Ready \(level meter only\)/);
   await page.getByRole('button', { name: 'Start microphone' }).click();
@@ -322,20 +320,27 @@ test('a corrupt model shows an error; the microphone and meter still work', asyn
   expect(problems).toEqual([]);
 });
 
+// Each bad model file and the message that names its own fault (src/model/format.rs).
 const BAD_MODELS = {
-  'not a model': () => Buffer.from('hello, not a model'),
-  'a newer format version': () => {
-    const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
-    bytes.writeUInt16LE(99, 4);
-    return bytes;
-  },
-  truncated: () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+  'not a model': [() => Buffer.from('hello, not a model'), /not a lipsync-hmm model \(the file does not start with the LSM signature\)/],
+  'a newer format version': [
+    () => {
+      const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
+      bytes.writeUInt16LE(99, 4);
+      return bytes;
+    },
+    /model format version 99 is newer than this build supports \(\d+\); update lipsync-hmm/,
+  ],
+  truncated: [
+    () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+    /model file is truncated: \d+ bytes expected, 100 present/,
+  ],
 };
-for (const [kind, make] of Object.entries(BAD_MODELS)) {
+for (const [kind, [make, message]] of Object.entries(BAD_MODELS)) {
   test(`a model file that is ${kind} says so`, async ({ page }) => {
     await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: make() }));
     await page.goto('/');
-    await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+    await expect(page.locator('#model-status')).toHaveText(new RegExp(`Model error: the model cannot be used: ${message.source}`), { timeout: 20_000 });
     console.log(`${kind}: ${await page.locator('#model-status').textContent()}`);
     await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
   });

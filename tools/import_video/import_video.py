@@ -169,6 +169,8 @@ def face_mesh_factory():
 def import_video(video, args):
     stem = os.path.splitext(os.path.basename(video))[0]
     clip_id = args.id_prefix + stem
+    # Before the costly tracking: a missing alignment rejects the clip at once.
+    text = clip_text(clip_id, video, args.align_dir)
     wav = os.path.join(args.out, clip_id + ".wav")
     extract_audio(video, wav, args.rate)
     times, found, vertices, _ = track_video(video, face_mesh_factory)
@@ -186,7 +188,7 @@ def import_video(video, args):
     return {
         "id": clip_id, "video": video, "columns": columns, "stats": stats, "wav": wav,
         "samples": samples, "rate": rate, "seconds": seconds, "opening": lip_height(columns),
-        "text": clip_text(clip_id, video, args.align_dir), "video_fps": video_fps,
+        "text": text, "video_fps": video_fps,
         "video_frames": len(times),
     }
 
@@ -198,7 +200,9 @@ def main(argv=None):
     ap.add_argument("--speaker", default="spk", help="speaker id for the index (default: %(default)s)")
     ap.add_argument("--language", default="en", help="language code (default: %(default)s)")
     ap.add_argument("--id-prefix", default="", help="prefix for clip ids (e.g. s1_)")
-    ap.add_argument("--align-dir", help="folder with GRID <id>.align files for the text")
+    ap.add_argument("--align-dir", help="folder with the GRID <name>.align (or <id>.align) file of "
+                                        "every video, for the text (the GRID distribution's "
+                                        "alignments/<speaker>/)")
     ap.add_argument("--split", default="auto", choices=["auto", "train", "test"],
                     help="auto: GRID name rule, else CRC-32 rule (see docs/corpus-format.md)")
     ap.add_argument("--rate", type=int, default=16000,

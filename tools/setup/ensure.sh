@@ -85,8 +85,9 @@ started="$(now)"
 step "Checking tools for '$profile'"
 ensure_rust
 if [ "$profile" = test ]; then
-  # chromium + chromium-driver: wasm-bindgen tests and Playwright; espeak-ng + sox: test speech.
-  ensure_apt chromium chromium-driver espeak-ng sox
+  # chromium + chromium-driver: wasm-bindgen tests and Playwright; espeak-ng + sox: test speech;
+  # ffmpeg: the MP3/OGG/FLAC files of the decoding tests (and tools/import_video).
+  ensure_apt chromium chromium-driver espeak-ng sox ffmpeg
   ensure_npm
 fi
 info "tools ready ($(elapsed "$started"))"
