@@ -27,8 +27,15 @@ export function drawnLines(d) {
     lines.push(`worklet while drawing (${name}): ${f(w.meanMs, 3)} ms per 40 ms (mean of ${w.frames} frames, ${w.clock}), p99 ${f(w.p99Ms, 2)} ms${w.clockStepMs ? ' (1 ms clock: not resolved)' : ''}; whole session ${f(w.sessionMs, 3)} ms = meter and engine ${f(w.computeMs, 3)} + messages ${f(w.postMs, 3)}; audio thread CPU (schedstat): ${threads}`);
   }
   const rp = d.grid?.processorReplay;
-  if (rp?.perFrameMs) {
-    lines.push(`the page's processor replayed quantum by quantum in a Worker of the drawing page (performance.now(), ${rp.rate} Hz, ${rp.frames} frames of 40 ms): mean ${f(rp.perFrameMs.mean, 3)} ms, p50 ${f(rp.perFrameMs.p50, 3)}, p99 ${f(rp.perFrameMs.p99, 3)}, max ${f(rp.perFrameMs.max, 2)} ms; ${rp.messages} messages; the same quanta back to back: mean ${f(rp.tight?.perFrameMs.mean, 3)} ms, p99 ${f(rp.tight?.perFrameMs.p99, 3)} ms`);
+  if (rp?.phases) {
+    const ph = rp.phases;
+    const row = (p) => `CPU ${f(p.cpuMsPer40, 3)} ms (kernel); wall mean ${f(p.perFrameMs.mean, 3)}, p99 ${f(p.perFrameMs.p99, 3)} ms (performance.now()); ${f(p.messagesPerSecond, 0)} messages/s`;
+    lines.push(`the page's processor in a Worker of the drawing page, per 40 ms of audio (${rp.rate} Hz, ${rp.seconds} s each):`);
+    lines.push(`  quantum by quantum in real time: ${row(ph.paced)}`);
+    lines.push(`  the same without posting messages: ${row(ph.silent)}`);
+    lines.push(`  the real-time loop alone, no processor: ${row(ph.pacing)}`);
+    lines.push(`  back to back (tight loop): ${row(ph.tight)}`);
+    lines.push(`  so the processor quantum by quantum: ${f(ph.paced.cpuMsPer40 - ph.pacing.cpuMsPer40, 3)} ms CPU, of which messages ${f(ph.paced.cpuMsPer40 - ph.silent.cpuMsPer40, 3)} ms; back to back ${f(ph.tight.cpuMsPer40, 3)} ms`);
   } else if (rp?.error) lines.push(`processor replay failed: ${rp.error.split('\n')[0]}`);
   const at = d.audioThread;
   if (at) {
@@ -50,9 +57,12 @@ export function drawnTargets(d, add) {
   add('lag aligning the drawn lip height with the decoder\'s track (GRID)', '<= 40 ms', lagDecoder ?? null, lagDecoder <= 40, 'ms');
   const lagSpeaker = d.grid?.drawnVsSpeaker?.lagMs;
   add('lag aligning the drawn lip height with the real speaker (GRID)', '<= 40 ms', lagSpeaker ?? null, lagSpeaker <= 40, 'ms');
-  const w = d.grid?.worklet ?? d.aah?.worklet;
-  if (w) {
-    add(`live page worklet time per 40 ms while drawing (session mean, ${w.clock})`, '<= 0.25 ms', w.sessionMs, w.sessionMs <= 0.25, 'ms');
-    if (!w.clockStepMs) add('live page worklet time per 40 ms, p99', '<= 1 ms', w.p99Ms, w.p99Ms <= 1, 'ms');
+  const paced = d.grid?.processorReplay?.phases?.paced;
+  if (paced) {
+    const own = paced.cpuMsPer40 - d.grid.processorReplay.phases.pacing.cpuMsPer40;
+    add('the page\'s processor per 40 ms, quantum by quantum while the page draws (CPU time)', '<= 0.25 ms', own, own <= 0.25, 'ms');
+    add('the same, wall time p99 (performance.now())', '<= 1 ms', paced.perFrameMs.p99, paced.perFrameMs.p99 <= 1, 'ms');
   }
+  const w = d.grid?.worklet ?? d.aah?.worklet;
+  if (w && !w.clockStepMs) add('live page worklet time per 40 ms, p99', '<= 1 ms', w.p99Ms, w.p99Ms <= 1, 'ms');
 }

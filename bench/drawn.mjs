@@ -168,7 +168,7 @@ function session({ work, wav, seconds, query, modelDir = join(work, 'models'), r
     await page.evaluate(() => window.lipsync.recordDrawn());
     await page.click('#mic-button');
     await page.waitForFunction(() => window.lipsync.levels().length > 10, null, { timeout: 20_000 });
-    if (replay) await startReplay(page, basename(wav), seconds);
+    const replayed = replay ? replayProcessor(page, wav).catch((err) => ({ error: err.message })) : null;
     const audioThreads = audioThreadsOf(wav);
     const cpuStart = audioThreads.map(threadCpuNs);
     const startAudio = await page.evaluate(() => window.lipsync.levels().length / 100);
@@ -202,18 +202,21 @@ function session({ work, wav, seconds, query, modelDir = join(work, 'models'), r
       frames: window.lipsync.frames,
     }));
     const streamSeconds = audio - startAudio;
-    const replayed = replay ? await (await page.waitForFunction(() => window.benchReplay, null, { timeout: 60_000 })).jsonValue() : null;
-    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed, ...end };
+    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed: await replayed, ...end };
   });
 }
 
+/** Seconds of audio each replay phase runs. */
+const REPLAY_SECONDS = 8;
+
 /**
- * Starts bench/web/processor-replay.js in the page: the page's own worklet processor, fed `wav`
- * (served from bench/.work) quantum by quantum at the real-time pace for `seconds`, timed with
- * performance.now(); the result lands in window.benchReplay.
+ * Runs bench/web/processor-replay.js in the page while it draws: the page's own worklet
+ * processor fed `wav` (served from bench/.work) quantum by quantum, phase by phase ('paced',
+ * 'silent', 'pacing', 'tight'), with the Worker thread's CPU time read from the kernel around
+ * each phase.
  */
-function startReplay(page, wavName, seconds) {
-  return page.evaluate(async ({ wavName, seconds }) => {
+async function replayProcessor(page, wav) {
+  await page.evaluate(async (wavName) => {
     const [module, model, bytes] = await Promise.all([
       WebAssembly.compileStreaming(fetch('/pkg/lipsync_hmm_bg.wasm')),
       fetch('/models/default.lsm').then((r) => r.arrayBuffer()).then((b) => new Uint8Array(b)),
@@ -226,15 +229,32 @@ function startReplay(page, wavName, seconds) {
     for (let i = 0; i < samples.length; i++) samples[i] = view.getInt16(44 + 2 * i, true) / 32768;
     const worker = new Worker('/bench/processor-replay.js', { type: 'module' });
     const channel = new MessageChannel();
-    let messages = 0;
-    channel.port2.onmessage = () => messages++;
-    window.benchReplay = null;
-    worker.onmessage = ({ data }) => {
-      window.benchReplay = data.error ? { error: data.error } : { ...data.result, messages, rate };
-      worker.terminate();
-    };
-    worker.postMessage({ cmd: 'run', module, model, samples, rate, seconds, port: channel.port1 }, [channel.port1]);
-  }, { wavName, seconds });
+    const replay = { worker, rate, messages: 0 };
+    channel.port2.onmessage = () => replay.messages++;
+    replay.ask = (message, transfer = []) => new Promise((resolve, reject) => {
+      worker.onmessage = ({ data }) => (data.error ? reject(new Error(data.error)) : resolve(data.result));
+      worker.postMessage(message, transfer);
+    });
+    window.benchReplay = replay;
+    await replay.ask({ cmd: 'init', module, model, samples, rate, port: channel.port1 }, [channel.port1]);
+  }, basename(wav));
+  const workerThreads = () => threadsBelow(processesWith(wav), /^DedicatedWorker/);
+  const phases = {};
+  for (const name of ['paced', 'silent', 'pacing', 'tight']) {
+    const threads = workerThreads();
+    const before = threads.map(threadCpuNs);
+    const messagesBefore = await page.evaluate(() => window.benchReplay.messages);
+    const result = await page.evaluate(({ name, seconds }) => window.benchReplay.ask({ cmd: 'phase', name, seconds }), { name, seconds: REPLAY_SECONDS });
+    const after = threads.map(threadCpuNs);
+    const messages = (await page.evaluate(() => window.benchReplay.messages)) - messagesBefore;
+    const cpuMs = after.reduce((sum, t, k) => sum + (t - before[k]) / 1e6, 0);
+    phases[name] = { ...result, cpuMsPer40: cpuMs / (REPLAY_SECONDS / 0.04), messagesPerSecond: messages / REPLAY_SECONDS };
+  }
+  const rate = await page.evaluate(() => {
+    window.benchReplay.worker.terminate();
+    return window.benchReplay.rate;
+  });
+  return { rate, seconds: REPLAY_SECONDS, phases };
 }
 
 /**

@@ -3,11 +3,10 @@
 // meter, the lip-height plot and the status lines. All engine access goes through lipsync.js.
 
 import {
-  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, loadModel,
-  OfflineSynthesizer, SHAPE_LENGTH,
+  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, LiveTrack, loadModel,
+  OfflineSynthesizer, SHAPE_LENGTH, StreamClock,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
-import { LiveTrack, StreamClock } from './live-track.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
 import { drawTrackPlot } from './plot.js';
 

@@ -2,8 +2,9 @@
 // the face renderer, as ES modules. See docs/js-api.md.
 
 import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
+import { LiveTrack, StreamClock } from './live-track.js';
 
-export { createEyes, drawFace, SHAPE_LENGTH };
+export { createEyes, drawFace, LiveTrack, SHAPE_LENGTH, StreamClock };
 
 /** Seconds of audio one face covers (25 faces per second). */
 export const FACE_SECONDS = 0.04;
