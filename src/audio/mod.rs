@@ -5,6 +5,7 @@
 
 pub mod decode;
 pub mod level;
+pub mod transform;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub use decode::{decode_bytes, decode_file, AudioError, MAX_SECONDS};

@@ -3,7 +3,7 @@
 use super::train_cmd::load_split;
 use super::{read_model, CliError};
 use crate::corpus::{Clip, Split};
-use crate::eval::{evaluate, EvalSettings};
+use crate::eval::{evaluate, Condition, EvalMode, EvalReport, EvalSettings};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -53,6 +53,18 @@ pub struct EvalArgs {
     /// Offline: move the voicing threshold by this many dB (negative = more voice).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     threshold_offset: f32,
+    /// Also score the held-out clips transformed: a comma-separated list of conditions
+    /// (`clean`, `warp:F`, `pitch:CENTS`, `telephone`, `room:RT60:DRR`, `white:SNR`,
+    /// `babble:SNR`, `gain:DB`) or `standard` (docs/training.md); prints a table of exact
+    /// offline and real-time r per condition.
+    #[arg(long, value_delimiter = ',')]
+    conditions: Vec<String>,
+    /// Seed of the conditions' noise, rooms and babble talkers.
+    #[arg(long, default_value_t = 1)]
+    condition_seed: u64,
+    /// Write the conditions table as JSON here.
+    #[arg(long)]
+    conditions_out: Option<PathBuf>,
     /// Print every clip's scores.
     #[arg(long)]
     per_clip: bool,
@@ -74,7 +86,81 @@ fn keep_language(clips: Vec<Clip>, filter: &Option<String>) -> Vec<Clip> {
     }
 }
 
+fn parse_conditions(names: &[String]) -> Result<Vec<Condition>, CliError> {
+    let mut out = Vec::new();
+    for name in names {
+        if name.trim() == "standard" {
+            out.extend(crate::eval::conditions::STANDARD);
+        } else {
+            out.push(Condition::parse(name).map_err(|e| CliError::Message(format!("--conditions: {e}")))?);
+        }
+    }
+    Ok(out)
+}
+
+/// Scores of one condition.
+#[derive(serde::Serialize)]
+struct ConditionRow {
+    condition: String,
+    exact_offline_lip_height_r: f64,
+    realtime_lip_height_r: f64,
+    exact_offline_lip_width_r: f64,
+}
+
+fn lip_r(report: &EvalReport, mode: EvalMode) -> (f64, f64) {
+    report
+        .summary
+        .iter()
+        .find(|s| s.mode == mode.name())
+        .map_or((f64::NAN, f64::NAN), |s| (s.lip_height_r, s.lip_width_r))
+}
+
+fn score_conditions(
+    model: &crate::model::Model,
+    test: &[Clip],
+    conditions: &[Condition],
+    seed: u64,
+    clean: &EvalReport,
+    settings: &EvalSettings,
+) -> Result<Vec<ConditionRow>, CliError> {
+    let quick = EvalSettings {
+        skip_baselines: true,
+        paper_offline: false,
+        ..settings.clone()
+    };
+    let mut rows = Vec::new();
+    for (k, condition) in conditions.iter().enumerate() {
+        let started = std::time::Instant::now();
+        let report = if *condition == Condition::Clean {
+            clean.clone()
+        } else {
+            let transformed = condition.apply(test, seed);
+            evaluate(model, &[], &transformed, &quick)
+                .map_err(|e| CliError::Message(format!("condition {condition}: {e}")))?
+        };
+        let (exact, width) = lip_r(&report, EvalMode::ExactOffline);
+        let (realtime, _) = lip_r(&report, EvalMode::Realtime);
+        eprintln!(
+            "condition {}/{} {condition}: exact {exact:.3}, real time {realtime:.3} ({:.1} s)",
+            k + 1,
+            conditions.len(),
+            started.elapsed().as_secs_f64()
+        );
+        rows.push(ConditionRow {
+            condition: condition.to_string(),
+            exact_offline_lip_height_r: exact,
+            realtime_lip_height_r: realtime,
+            exact_offline_lip_width_r: width,
+        });
+    }
+    Ok(rows)
+}
+
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
+    let conditions = parse_conditions(&args.conditions)?;
+    if conditions.is_empty() && args.conditions_out.is_some() {
+        return Err(CliError::Message("--conditions-out needs --conditions".into()));
+    }
     let model = read_model(&args.model)?;
     let (test, _) = load_split(&args.corpus, Split::Test)?;
     let test = keep_language(test, &args.language);
@@ -150,6 +236,24 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     if let Some(p) = &args.out {
         let json =
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;
+        std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
+    }
+    if conditions.is_empty() {
+        return Ok(());
+    }
+    let rows = score_conditions(&model, &test, &conditions, args.condition_seed, &report, &settings)?;
+    println!();
+    println!("| condition (seed {}) | exact-offline lip-height r | real-time lip-height r | exact-offline lip-width r |", args.condition_seed);
+    println!("|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {:.3} | {:.3} | {:.3} |",
+            r.condition, r.exact_offline_lip_height_r, r.realtime_lip_height_r, r.exact_offline_lip_width_r
+        );
+    }
+    if let Some(p) = &args.conditions_out {
+        let json =
+            serde_json::to_string_pretty(&rows).map_err(|e| CliError::Message(e.to_string()))?;
         std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
     }
     Ok(())

@@ -110,6 +110,17 @@ fn inspect(path: &Path) -> Result<(), CliError> {
         serde_json::to_string(&model.frontend).unwrap_or_default()
     );
     println!("training     {}", model.provenance.settings_json);
+    let settings: Option<crate::training::TrainSettings> =
+        serde_json::from_str(&model.provenance.settings_json).ok();
+    match settings.and_then(|s| s.augment) {
+        Some(a) => println!(
+            "augmented    {} copies per clip, seed {}: {}",
+            a.copies,
+            a.seed,
+            serde_json::to_string(&a).unwrap_or_default()
+        ),
+        None => println!("augmented    no"),
+    }
     Ok(())
 }
 

@@ -51,6 +51,17 @@ pub struct TrainArgs {
     /// above the silence threshold (default 2).
     #[arg(long)]
     voiced_min: Option<usize>,
+    /// Also train on augmented copies of the clips: a comma-separated list of tempo, pitch,
+    /// vtlp, reverb, eq, lowcut, highcut, noise, level, or `all` (ranges and probabilities from
+    /// the settings file's `augment`, else the defaults in docs/training.md).
+    #[arg(long, value_delimiter = ',')]
+    augment: Option<Vec<String>>,
+    /// Augmented copies of every clip (with --augment or the settings file's `augment`).
+    #[arg(long)]
+    augment_copies: Option<usize>,
+    /// Seed of the augmentation (with --augment or the settings file's `augment`).
+    #[arg(long)]
+    augment_seed: Option<u64>,
     /// Do not fit the refiners (the paper's model has none).
     #[arg(long)]
     no_refine: bool,
@@ -109,6 +120,23 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
     set!(max_windows, max_windows);
     set!(seed, seed);
     set!(voiced_min, voiced_min);
+    if let Some(names) = &args.augment {
+        let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
+        let base = s.augment.take().unwrap_or_default();
+        s.augment = Some(base.only(&names).map_err(|e| CliError::Message(format!("--augment: {e}")))?);
+    }
+    match (&mut s.augment, args.augment_copies, args.augment_seed) {
+        (Some(a), copies, seed) => {
+            a.copies = copies.unwrap_or(a.copies);
+            a.seed = seed.unwrap_or(a.seed);
+        }
+        (None, None, None) => {}
+        (None, _, _) => {
+            return Err(CliError::Message(
+                "--augment-copies and --augment-seed need --augment or a settings file with `augment`".into(),
+            ))
+        }
+    }
     if args.no_refine {
         s.refine = None;
     } else if s.refine.is_none() {

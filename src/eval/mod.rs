@@ -3,8 +3,10 @@
 #![cfg(not(target_arch = "wasm32"))]
 
 pub mod baselines;
+pub mod conditions;
 mod metrics;
 mod runner;
 
+pub use conditions::Condition;
 pub use metrics::{pearson, score_clip, ClipScore, ModeSummary};
 pub use runner::{evaluate, EvalMode, EvalReport, EvalSettings};

@@ -90,6 +90,8 @@ pub struct EvalSettings {
     pub realtime_hangover_faces: usize,
     /// Correct the faces with the model's refiners, when it has them.
     pub refine: bool,
+    /// Score the paper's bounded offline search as well as the exact one.
+    pub paper_offline: bool,
 }
 
 impl Default for EvalSettings {
@@ -108,6 +110,7 @@ impl Default for EvalSettings {
             realtime_low_latency: false,
             realtime_hangover_faces: 0,
             refine: false,
+            paper_offline: true,
         }
     }
 }
@@ -177,7 +180,12 @@ pub fn evaluate(
                 .collect::<Vec<_>>(),
         )
     };
-    for mode in [EvalMode::PaperOffline, EvalMode::ExactOffline] {
+    let offline_modes: &[EvalMode] = if settings.paper_offline {
+        &[EvalMode::PaperOffline, EvalMode::ExactOffline]
+    } else {
+        &[EvalMode::ExactOffline]
+    };
+    for &mode in offline_modes {
         let decode = DecodeSettings {
             search: if mode == EvalMode::PaperOffline {
                 SearchKind::Paper

@@ -13,6 +13,7 @@
 
 #![cfg(not(target_arch = "wasm32"))]
 
+pub mod augment;
 pub mod face_states;
 pub mod prepare;
 mod refiner;
@@ -20,6 +21,7 @@ pub mod sequences;
 mod settings;
 mod tables;
 
+pub use augment::AugmentSettings;
 pub use prepare::{prepare_clip, PreparedClip};
 pub use refiner::RefineSettings;
 pub use settings::{Progress, SilentProgress, TrainSettings, TrainSummary};
@@ -65,6 +67,17 @@ pub fn train(
     settings.check()?;
     let started = Instant::now();
     let mut summary = TrainSummary::default();
+    let original_clips = clips.len();
+    let augmented;
+    let clips = match &settings.augment {
+        Some(a) => {
+            progress.stage("augmenting", (a.copies * clips.len()) as u64);
+            augmented = augment::augmented_clips(clips, a, &|| progress.advance(1));
+            progress.finish_stage();
+            &augmented[..]
+        }
+        None => clips,
+    };
 
     progress.stage("features", clips.len() as u64);
     let prepared: Vec<PreparedClip> = clips
@@ -175,7 +188,13 @@ pub fn train(
         },
         units,
         provenance: Provenance {
-            corpus: format!("{corpus_name} ({} clips)", clips.len()),
+            corpus: match &settings.augment {
+                Some(a) => format!(
+                    "{corpus_name} ({original_clips} clips, and {} augmented copies of each, seed {})",
+                    a.copies, a.seed
+                ),
+                None => format!("{corpus_name} ({original_clips} clips)"),
+            },
             settings_json: serde_json::to_string(settings).unwrap_or_default(),
             voiced_frames: summary.voiced_frames as u64,
             windows: summary.windows as u64,

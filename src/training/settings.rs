@@ -47,6 +47,9 @@ pub struct TrainSettings {
     /// Beyond the paper: fit the refiners (`crate::refine`) on the model's own decodings of the
     /// training split; `None` = the paper.
     pub refine: Option<super::RefineSettings>,
+    /// Beyond the paper: train on augmented copies of the clips as well (`super::augment`);
+    /// `None` = the clips as they are.
+    pub augment: Option<super::AugmentSettings>,
 }
 
 impl Default for TrainSettings {
@@ -70,6 +73,7 @@ impl Default for TrainSettings {
             must_end_in_last: true,
             seed: 2002,
             refine: None,
+            augment: None,
         }
     }
 }
@@ -119,6 +123,9 @@ impl TrainSettings {
                     r.components, r.realtime_components, r.lambda
                 ));
             }
+        }
+        if let Some(a) = &self.augment {
+            a.check().map_err(TrainError::Settings)?;
         }
         Ok(())
     }
