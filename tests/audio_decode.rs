@@ -2,6 +2,9 @@
 //! typed errors for broken input.
 #![cfg(not(target_arch = "wasm32"))]
 
+#[path = "common/prerequisite.rs"]
+mod prerequisite;
+
 use std::f32::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -253,13 +256,6 @@ fn a_missing_file_names_its_path() {
     );
 }
 
-fn ffmpeg_available() -> bool {
-    Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 /// Correlation at the best of a few small shifts (codecs add a little delay).
 fn best_correlation(a: &[f32], b: &[f32], max_shift: usize) -> f32 {
     let n = a.len().min(b.len()) - max_shift;
@@ -277,8 +273,7 @@ fn best_correlation(a: &[f32], b: &[f32], max_shift: usize) -> f32 {
 
 #[test]
 fn flac_ogg_and_mp3_decode_to_the_encoded_tone() {
-    if !ffmpeg_available() {
-        eprintln!("SKIP flac_ogg_and_mp3_decode_to_the_encoded_tone: ffmpeg not on PATH");
+    if !prerequisite::require("flac_ogg_and_mp3_decode_to_the_encoded_tone", &["ffmpeg"]) {
         return;
     }
     let dir = TempDir::new("codecs");
@@ -306,7 +301,7 @@ fn flac_ogg_and_mp3_decode_to_the_encoded_tone() {
             .status()
             .unwrap();
         if !status.success() {
-            eprintln!("SKIP {ext}: this ffmpeg cannot encode with {codec}");
+            prerequisite::missing(ext, &format!("this ffmpeg cannot encode with {codec}"));
             continue;
         }
         let audio = decode_file(&out).unwrap_or_else(|e| panic!("{ext}: {e}"));
@@ -327,8 +322,7 @@ fn flac_ogg_and_mp3_decode_to_the_encoded_tone() {
 
 #[test]
 fn truncated_flac_is_an_error() {
-    if !ffmpeg_available() {
-        eprintln!("SKIP truncated_flac_is_an_error: ffmpeg not on PATH");
+    if !prerequisite::require("truncated_flac_is_an_error", &["ffmpeg"]) {
         return;
     }
     let dir = TempDir::new("flac-cut");

@@ -6,6 +6,9 @@
 //! in nepers (1 neper = 4.34 dB).
 #![cfg(not(target_arch = "wasm32"))]
 
+#[path = "common/prerequisite.rs"]
+mod prerequisite;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -171,13 +174,6 @@ fn narrowband_8k_keeps_energy_and_silence_but_not_cepstra() {
     );
 }
 
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 fn read_float_wav(path: &Path) -> (Vec<f32>, u32) {
     let mut reader = hound::WavReader::open(path).expect("sox output opens");
     let rate = reader.spec().sample_rate;
@@ -190,8 +186,10 @@ fn read_float_wav(path: &Path) -> (Vec<f32>, u32) {
 
 #[test]
 fn espeak_speech_resampled_with_sox_gives_the_same_features() {
-    if !(have("espeak-ng") && have("sox")) {
-        println!("SKIPPED: espeak-ng and sox are needed (apt-get install espeak-ng sox)");
+    if !prerequisite::require(
+        "espeak_speech_resampled_with_sox_gives_the_same_features",
+        &["espeak-ng", "sox"],
+    ) {
         return;
     }
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("frontend_rates");

@@ -6,9 +6,12 @@
 //! onset; the median over bursts.
 //!
 //! `cargo test --release --test realtime_latency -- --nocapture` prints the lags of the paper's
-//! configuration and of the low-latency options. Needs espeak-ng and sox (skips without them)
-//! and the default model (skips without it).
+//! configuration and of the low-latency options. Needs espeak-ng and sox (skips without them,
+//! fails without them under CI=true) and the committed default model.
 #![cfg(not(target_arch = "wasm32"))]
+
+#[path = "common/prerequisite.rs"]
+mod prerequisite;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -18,23 +21,19 @@ use lipsync_hmm::model::{from_bytes, Model};
 
 const RATE: u32 = 48_000;
 const QUANTUM: usize = 128;
+/// Onset lag the live configuration must not exceed (ms): the measured figure, above the 40 ms target.
+const ONSET_BOUND_MS: f64 = 60.0;
 const SENTENCES: &str = "The quick brown fox jumps over the lazy dog. \
     Bin blue at F two now. Place green by D seven soon. \
     She sells sea shells by the sea shore, and the shells she sells are surely sea shells. \
     Lay white with J four please. A big pot of hot soup was set on the table. \
     How much wood would a woodchuck chuck if a woodchuck could chuck wood.";
 
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
-fn model() -> Option<Model> {
+/// The committed default model: without it the test fails (it is part of the repository).
+fn model() -> Model {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default.lsm");
-    let bytes = std::fs::read(&path).ok()?;
-    from_bytes(&bytes).ok()
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    from_bytes(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn read_wav(path: &Path) -> Vec<f32> {
@@ -188,14 +187,10 @@ fn workdir() -> PathBuf {
 
 #[test]
 fn aah_bursts_open_the_mouth_quickly() {
-    if !(have("espeak-ng") && have("sox")) {
-        println!("SKIPPED: espeak-ng and sox are needed (apt-get install espeak-ng sox)");
+    if !prerequisite::require("aah_bursts_open_the_mouth_quickly", &["espeak-ng", "sox"]) {
         return;
     }
-    let Some(model) = model() else {
-        println!("SKIPPED: no models/default.lsm");
-        return;
-    };
+    let model = model();
     let dir = workdir();
     let lead = speak(&dir, "speech", &[SENTENCES], &[]);
     let trim = [
@@ -239,7 +234,14 @@ fn aah_bursts_open_the_mouth_quickly() {
         low.0,
         paper.0
     );
-    assert!(low.1 <= 75.0, "low-latency onset lag {:.1} ms", low.1);
+    // The target is 40 ms. The worklet's configuration measures 57.7 ms on the 25 fps face
+    // decisions (18 Dec 2026, the default model); the bound sits at that figure, so any
+    // regression fails, and moves to 40 ms when the live path reaches it.
+    assert!(
+        low.1 <= ONSET_BOUND_MS,
+        "low-latency onset lag {:.1} ms (bound {ONSET_BOUND_MS} ms, target 40 ms)",
+        low.1
+    );
 
     let hard = RealtimeOptions {
         soft_temperature: None,

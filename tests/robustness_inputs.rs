@@ -15,7 +15,7 @@ use lipsync_hmm::decoding::{
     realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, Source, SynthError,
 };
 use lipsync_hmm::features::FeatureError;
-use lipsync_hmm::model::{from_bytes, ModelError, FORMAT_VERSION};
+use lipsync_hmm::model::{from_bytes, Model, ModelError, FORMAT_VERSION};
 use lipsync_hmm::smoothing::SmoothingSettings;
 use robustness_support::*;
 
@@ -112,13 +112,33 @@ fn live(samples: &[f32], rate: u32) -> Vec<FaceFrame> {
     .expect("real-time synthesis")
 }
 
+/// The lip heights the model can show: those of its states, sequence shapes and closed mouth.
+/// Without refiners (as `offline` and `live` decode) every output face is a convex mix of these
+/// shapes (soft output weighs candidates, smoothing weighs neighbours), and lip height is linear
+/// in the shape, so no face opens or closes beyond them.
+fn lip_height_range(model: &Model) -> (f32, f32) {
+    let shapes = model
+        .states
+        .iter()
+        .chain(model.sequences.iter().flatten())
+        .chain(std::iter::once(&model.silence_shape));
+    shapes.fold((f32::MAX, f32::MIN), |(lo, hi), s| {
+        (lo.min(s.lip_height()), hi.max(s.lip_height()))
+    })
+}
+
 fn assert_sane(frames: &[FaceFrame], expected: usize) {
     assert_eq!(frames.len(), expected, "one face per 40 ms");
+    let (lo, hi) = lip_height_range(&tiny_model());
+    let slack = 1e-5 * (hi - lo).max(1e-3);
     for (j, f) in frames.iter().enumerate() {
         assert_eq!(f.index, j as u64);
         assert!(f.shape.is_finite() && f.log_prob.is_finite(), "frame {j}");
-        // A mouth never opens wider than a face: lip height stays within a few eye distances.
-        assert!(f.shape.lip_height().abs() < 2.0, "frame {j}");
+        let h = f.shape.lip_height();
+        assert!(
+            (lo - slack..=hi + slack).contains(&h),
+            "frame {j}: lip height {h} outside the model's range {lo}..{hi}"
+        );
     }
 }
 

@@ -12,17 +12,16 @@ use lipsync_hmm::decoding::{DecodeSettings, FRAMES_PER_FACE};
 use lipsync_hmm::face::FaceShape;
 use lipsync_hmm::model::{from_bytes, Model};
 
-fn model() -> Option<Model> {
+/// The committed default model: without it the tests fail (it is part of the repository).
+fn model() -> Model {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default.lsm");
-    from_bytes(&std::fs::read(path).ok()?).ok()
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    from_bytes(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
 fn reused_scores_give_the_same_soft_shapes_bit_for_bit() {
-    let Some(model) = model() else {
-        println!("SKIPPED: no models/default.lsm");
-        return;
-    };
+    let model = model();
     let settings = DecodeSettings {
         search_range: 1,
         max_levels: 1,

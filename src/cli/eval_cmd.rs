@@ -147,6 +147,12 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             s.mode, s.lip_height_r, s.lip_width_r, s.rmse, s.sources[0], s.sources[1], s.sources[2]
         );
     }
+    for s in report.summary.iter().filter(|s| s.undefined_r != [0, 0]) {
+        println!(
+            "{}: r undefined (a flat track) on {} clips for lip height and {} for lip width, left out of its means",
+            s.mode, s.undefined_r[0], s.undefined_r[1]
+        );
+    }
     if let Some(p) = &args.out {
         let json =
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;

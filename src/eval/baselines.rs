@@ -205,3 +205,78 @@ impl RidgeBaseline {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::score_clip;
+    use crate::face::slot_of;
+
+    /// A tiny corpus clip: face frame j has log energy `e(j)` in all four of its acoustic frames,
+    /// c1 = `-e(j)`, and a mouth whose lip height is `0.1 * e(j)` (a shape linear in energy).
+    fn clip(id: &str, energies: &[f32]) -> PreparedClip {
+        let mut features = Vec::new();
+        let mut faces = Vec::new();
+        for &e in energies {
+            let mut f = [0.0f32; FEATURE_DIMS];
+            f[0] = e;
+            f[3] = -e;
+            features.extend([f; FRAMES_PER_FACE]);
+            let mut s = FaceShape::default();
+            s.xy[2 * slot_of(66).unwrap() + 1] = 0.1 * e;
+            s.xy[2 * slot_of(54).unwrap()] = 0.5 + 0.02 * e;
+            faces.push(s);
+        }
+        PreparedClip {
+            id: id.into(),
+            features,
+            faces,
+            voiced_faces: energies.iter().map(|&e| e > 0.0).collect(),
+            silent_faces: energies.iter().map(|&e| e <= 0.0).collect(),
+            nose: None,
+        }
+    }
+
+    fn energies(seed: u32, n: usize) -> Vec<f32> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                ((x >> 16) % 100) as f32 / 100.0
+            })
+            .collect()
+    }
+
+    fn lip_height_r(predicted: &[FaceShape], truth: &PreparedClip) -> f64 {
+        let found = vec![true; truth.faces.len()];
+        score_clip(&truth.id, predicted, None, &truth.faces, &found).lip_height_r
+    }
+
+    #[test]
+    fn every_baseline_learns_a_shape_that_is_a_function_of_the_sound() {
+        let train = [clip("a", &energies(1, 60)), clip("b", &energies(2, 60))];
+        let test = clip("t", &energies(3, 40));
+        let energy = EnergyBaseline::fit(&train).predict(&test);
+        let ridge = RidgeBaseline::fit(&train, 1e-3, 2).predict(&test);
+        let nearest = NearestBaseline::fit(&train, 1_000).predict(&test);
+        for (name, predicted) in [
+            ("energy", &energy),
+            ("ridge", &ridge),
+            ("nearest", &nearest),
+        ] {
+            assert_eq!(predicted.len(), test.faces.len(), "{name}");
+            let r = lip_height_r(predicted, &test);
+            assert!(r > 0.99, "{name}: r = {r}");
+        }
+        // A linear map of energy is exact for the linear baselines.
+        for (j, s) in energy.iter().enumerate() {
+            assert!(
+                (s.lip_height() - test.faces[j].lip_height()).abs() < 1e-4,
+                "frame {j}"
+            );
+        }
+        // Nearest neighbour returns training shapes: on a training clip, its own.
+        let own = NearestBaseline::fit(&train, 1_000).predict(&train[0]);
+        assert_eq!(own, train[0].faces);
+    }
+}
