@@ -7,7 +7,7 @@ import {
   ARTIFACTS,
   SPEECH_WAV,
   bestAlignment,
-  piecewiseAlignment,
+  driftAlignment,
   range,
   readWav,
   rmsTrack,
@@ -77,25 +77,26 @@ test('worklet RMS of the microphone follows the input, and the meter shows it', 
   expect(errors).toEqual([]);
   expect(dropped).toBe(0);
 
-  // The live capture path drops or repeats a 10 ms buffer now and then when the machine is busy,
-  // so the alignment is found window by window (see piecewiseAlignment).
-  const alignment = piecewiseAlignment(levels, referenceShiftedTracks(), {
+  // One alignment for the whole loop of the file: a global offset plus a constant drift of the
+  // capture clock (see driftAlignment), not a shift chosen per window.
+  const alignment = driftAlignment(levels, referenceShiftedTracks(), {
     start: warmup,
     length: reference.length,
   });
   console.log(
     `mic @ ${sampleRate} Hz: r = ${alignment.r.toFixed(4)} over ${alignment.frames} frames, ` +
-      `gain ${alignment.gain.toFixed(3)}, capture drift ${alignment.driftMs} ms`,
+      `gain ${alignment.gain.toFixed(3)}, offset ${alignment.offsetMs} ms, ` +
+      `capture drift ${alignment.driftMsPerSecond} ms/s (${alignment.driftMs.toFixed(1)} ms over the loop)`,
   );
   if (alignment.r <= MIN_CORRELATION) {
     writeFileSync(join(ARTIFACTS, 'mic-track.json'), JSON.stringify({ levels, sampleRate, alignment }));
   }
   expect(alignment.r).toBeGreaterThan(MIN_CORRELATION);
-  expect(alignment.frames).toBeGreaterThan(reference.length * 0.8);
   // Echo cancellation, noise suppression and gain control are off: the levels are the file's.
   expect(alignment.gain).toBeGreaterThan(0.8);
   expect(alignment.gain).toBeLessThan(1.25);
-  expect(Math.abs(alignment.driftMs)).toBeLessThan(1000);
+  // A capture clock within 1 % of the file's (10 ms per second).
+  expect(Math.abs(alignment.driftMsPerSecond)).toBeLessThanOrEqual(10);
 
   // The meter showed both speech and the silences between sentences.
   expect(Math.max(...shown)).toBeGreaterThan(-30);

@@ -161,60 +161,54 @@ export function shiftedTracks(samples, rate) {
   });
 }
 
-function referenceWindow(shifted, shiftMs, from, length) {
-  const offset = ((shiftMs % 10) + 10) % 10;
-  const lag = (shiftMs - offset) / 10;
-  const track = shifted[offset];
+/** The reference's 10 ms RMS value for measured frame `frame` under a shift of `shiftMs`. */
+function referenceAt(shifted, shiftMs, frame) {
+  const ms = Math.round(shiftMs);
+  const offset = ((ms % 10) + 10) % 10;
+  const lag = (ms - offset) / 10;
   const n = shifted[0].length;
+  return shifted[offset][(((frame + lag) % n) + n) % n];
+}
+
+function referenceTrackUnder(shifted, shiftOf, from, length) {
   const out = new Array(length);
-  for (let i = 0; i < length; i++) out[i] = track[(((from + lag + i) % n) + n) % n];
+  for (let i = 0; i < length; i++) out[i] = referenceAt(shifted, shiftOf(from + i), from + i);
   return out;
 }
 
-function variance(values) {
-  const mean = values.reduce((a, b) => a + b, 0) / values.length;
-  return values.reduce((a, b) => a + (b - mean) ** 2, 0) / values.length;
-}
-
 /**
- * Aligns a measured 10 ms track to a looping reference window by window, as a live capture needs:
- * a real-time input path under load drops or inserts a few milliseconds now and then, which
- * shifts everything after it. The first window searches the whole loop; each later window
- * searches `maxStepMs` around the previous shift (silent windows keep it). Returns the
- * correlation of the whole measured stretch with the reference so aligned, the gain between
- * them, and every window's shift.
+ * Aligns a measured 10 ms track to a looping reference with one global offset plus a constant
+ * drift (the capture clock running slightly fast or slow against the file's): the reference for
+ * measured frame k is the file's RMS at `offsetMs + driftMsPerSecond * (k - start) / 100` ms.
+ * The offset is searched over the whole loop at 1 ms, then offset and drift together around it.
+ * Returns the correlation of the whole stretch under that one alignment, the gain between the
+ * tracks, the offset and the drift over the stretch.
  */
-export function piecewiseAlignment(measured, shifted, { start, length, windowFrames = 50, maxStepMs = 150 }) {
+export function driftAlignment(measured, shifted, { start, length, maxDriftMsPerSecond = 20 }) {
   const loopMs = shifted[0].length * 10;
-  const windows = [];
-  const alignedMeasured = [];
-  const alignedReference = [];
-  let shiftMs = null;
-  for (let from = start; from < start + length; from += windowFrames) {
-    const n = Math.min(windowFrames, start + length - from);
-    const window = measured.slice(from, from + n);
-    let best = { shiftMs, r: 0 };
-    if (variance(window) > 1e-10) {
-      const candidates = shiftMs === null ? range(0, loopMs) : range(shiftMs - maxStepMs, shiftMs + maxStepMs + 1);
-      best = { shiftMs: null, r: -Infinity };
-      for (const candidate of candidates) {
-        const r = pearson(window, referenceWindow(shifted, candidate, from, n));
-        if (r > best.r) best = { shiftMs: candidate, r };
-      }
-      shiftMs = best.shiftMs;
-    }
-    windows.push({ from, shiftMs, r: best.r });
-    if (shiftMs === null) continue;
-    alignedMeasured.push(...window);
-    alignedReference.push(...referenceWindow(shifted, shiftMs, from, n));
+  const window = measured.slice(start, start + length);
+  const score = (offsetMs, drift) =>
+    pearson(window, referenceTrackUnder(shifted, (k) => offsetMs + (drift * (k - start)) / 100, start, length));
+  let best = { offsetMs: 0, drift: 0, r: -Infinity };
+  for (let offsetMs = 0; offsetMs < loopMs; offsetMs++) {
+    const r = score(offsetMs, 0);
+    if (r > best.r) best = { offsetMs, drift: 0, r };
   }
+  const coarse = best.offsetMs;
+  for (let offsetMs = coarse - 20; offsetMs <= coarse + 20; offsetMs++) {
+    for (let drift = -maxDriftMsPerSecond; drift <= maxDriftMsPerSecond; drift += 0.25) {
+      const r = score(offsetMs, drift);
+      if (r > best.r) best = { offsetMs, drift, r };
+    }
+  }
+  const reference = referenceTrackUnder(shifted, (k) => best.offsetMs + (best.drift * (k - start)) / 100, start, length);
   const sum = (values) => values.reduce((a, b) => a + b, 0);
-  const shifts = windows.map((w) => w.shiftMs).filter((s) => s !== null);
   return {
-    r: alignedMeasured.length > 0 ? pearson(alignedMeasured, alignedReference) : 0,
-    gain: sum(alignedMeasured) / sum(alignedReference),
-    driftMs: shifts.length > 0 ? shifts[shifts.length - 1] - shifts[0] : 0,
-    frames: alignedMeasured.length,
-    windows,
+    r: best.r,
+    gain: sum(window) / sum(reference),
+    offsetMs: best.offsetMs,
+    driftMsPerSecond: best.drift,
+    driftMs: (best.drift * length) / 100,
+    frames: length,
   };
 }
