@@ -145,12 +145,18 @@ def write_raw_track(path, t_out, found, vertices):
 
 
 def clip_text(clip_id, video, align_dir):
+    """The clip's words: from its GRID alignment (<align-dir>/<id>.align or <stem>.align, as
+    the GRID distribution names them), else from <video>.txt, else empty. With --align-dir
+    given, a clip without its alignment is an error rather than a clip without text."""
     stem = os.path.splitext(os.path.basename(video))[0]
     if align_dir:
-        for name in (clip_id, stem):
+        names = list(dict.fromkeys((clip_id, stem)))
+        for name in names:
             path = os.path.join(align_dir, name + ".align")
             if os.path.exists(path):
                 return align_text(read_align(path))
+        tried = " or ".join(f"{name}.align" for name in names)
+        raise VideoImportError(f"no alignment {tried} in {align_dir}")
     txt = os.path.splitext(video)[0] + ".txt"
     if os.path.exists(txt):
         with open(txt) as f:
