@@ -5,6 +5,7 @@ import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { OurEngine, HeadEngine, WlipEngine, QUANTUM } from './web/engines.js';
 import { measureFrontEnd } from './web/frontend.js';
+import { summariseRuns } from './web/runs.js';
 import { initSync, Synthesizer, FeatureExtractor } from './.work/pkg/lipsync_hmm.js';
 import { Training } from '../node_modules/@met4citizen/headaudio/modules/training.mjs';
 import * as HEAD from '../node_modules/@met4citizen/headaudio/modules/parameters.mjs';
@@ -78,13 +79,13 @@ export function nodeWasmBench({ repo, work, samples, rate, runs = 5, frontEndRun
   const synth = new Synthesizer(new Uint8Array(modelBytes));
   for (const mode of ['exact', 'paper', 'realtime']) {
     synth.synthesize(samples, rate, mode, true, null);
-    let best = Infinity;
-    for (let r = 0; r < Math.max(2, Math.ceil(runs / 2)); r++) {
+    const times = [];
+    for (let r = 0; r < Math.max(3, runs); r++) {
       const t0 = cpuMs();
       synth.synthesize(samples, rate, mode, true, null);
-      best = Math.min(best, cpuMs() - t0);
+      times.push(cpuMs() - t0);
     }
-    file[mode] = { bestMs: best, timesRealTime: (seconds * 1000) / best };
+    file[mode] = summariseRuns(times, seconds);
   }
   synth.free();
   const frontEnd = measureFrontEnd(FeatureExtractor, { samples, rate, modelBytes, runs: frontEndRuns, clockMs: cpuMs });

@@ -1,4 +1,5 @@
-// Targets of issue 9 and the printed table of bench/results.json.
+// The project's speed and latency targets, and the printed tables of bench/results.json. Repeated
+// timings are reported as the median run with the fastest and slowest as its spread.
 const ENGINES = ['ours', 'headaudio', 'wlipsync'];
 
 function median(v) {
@@ -7,14 +8,16 @@ function median(v) {
   return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
 }
 
-/** Milliseconds of CPU per 40 ms of audio in the worklet, per engine (median and best run). */
+/** Milliseconds of CPU per 40 ms of audio in the worklet, per engine: the median run, and the
+ * fastest and slowest runs as its spread. */
 export function workletPer40(results) {
   const cpu = results.browser?.workletCpu;
   if (!cpu) return null;
   const frames = cpu.audioSeconds / 0.04;
   const out = {};
   for (const e of ENGINES) {
-    out[e] = { median: median(cpu.ms[e]) / frames, best: Math.min(...cpu.ms[e]) / frames };
+    const runs = cpu.ms[e];
+    out[e] = { median: median(runs) / frames, min: Math.min(...runs) / frames, max: Math.max(...runs) / frames, runs: runs.length };
   }
   return out;
 }
@@ -57,9 +60,9 @@ export function targetsOf(results) {
     add('speed vs the fastest peer, V8 CPU time', '>= 2x', fastestCpu / nw.live.ours.mean, fastestCpu / nw.live.ours.mean >= 2, 'x');
   }
   const exact = results.browser?.fileMode?.exact?.timesRealTime;
-  add('exact offline synthesis in wasm (Worker)', '>= 100x real time', exact ?? null, exact >= 100, 'x');
+  add('exact offline synthesis in wasm (Worker, median run)', '>= 100x real time', exact ?? null, exact >= 100, 'x');
   const exactCpu = nw?.file?.exact?.timesRealTime;
-  add('exact offline synthesis, same wasm in V8, CPU time', '>= 100x real time', exactCpu ?? null, exactCpu >= 100, 'x');
+  add('exact offline synthesis, same wasm in V8, CPU time, median run', '>= 100x real time', exactCpu ?? null, exactCpu >= 100, 'x');
   const onset = results.browser?.latency?.aah?.ours?.onsetLagMs;
   add('onset latency, "aah" bursts (50 % of peak)', '<= 40 ms', onset ?? null, onset <= 40, 'ms');
   const parse = results.browser?.fetchParse?.parse?.p50;
@@ -75,17 +78,17 @@ export function targetsOf(results) {
 
 /** Feature extraction speed from one run: native (benches/pipeline.rs), the wasm export in Node
  * and in a Chromium Worker (bench/web/frontend.js), in seconds of audio per second. */
-export function frontEndSection({ native, node, chromium, loadAverage }) {
+export function frontEndSection({ native, node, chromium, loadAverage, simd }) {
   const stage = (key) => native?.stages?.[key]?.audio_seconds_per_second ?? null;
-  const wasm = (m, extra) => (m ? { ...extra, batch: m.batch.audioSecondsPerSecond, streaming: m.streaming.audioSecondsPerSecond, frames: { batch: m.batch.frames, streaming: m.streaming.frames }, bestMs: { batch: m.batch.bestMs, streaming: m.streaming.bestMs }, runs: m.batch.ms.length, modelConfig: m.modelConfig } : null);
+  const wasm = (m, extra) => (m ? { ...extra, batch: m.batch.audioSecondsPerSecond, streaming: m.streaming.audioSecondsPerSecond, range: { batch: m.batch.timesRealTimeRange, streaming: m.streaming.timesRealTimeRange }, frames: { batch: m.batch.frames, streaming: m.streaming.frames }, medianMs: { batch: m.batch.medianMs, streaming: m.streaming.medianMs }, runs: m.batch.ms.length, modelConfig: m.modelConfig } : null);
   const cm = chromium?.frontEnd;
   return {
     generatedAt: new Date().toISOString(),
-    unit: 'seconds of audio per second (best run)',
+    unit: 'seconds of audio per second (median run; range from the slowest to the fastest run)',
     audioSeconds: native?.audio_seconds ?? node?.audioSeconds ?? cm?.audioSeconds ?? null,
     sampleRate: native?.sample_rate ?? node?.sampleRate ?? cm?.sampleRate ?? null,
     block: node?.block ?? cm?.block ?? 128,
-    simd128: true,
+    simd: simd ?? null,
     native: native ? { clock: native.clock, model: native.model, batch: stage('frontend_batch'), streaming: stage('frontend_streaming'), runs: native.runs } : null,
     wasmNode: wasm(node, { clock: 'process CPU time', node: node?.node }),
     wasmChromium: wasm(cm, { clock: 'performance.now() in a Worker', browser: chromium?.userAgent?.match(/Chrom\w*\/[\d.]+/)?.[0] ?? null, crossOriginIsolated: cm?.crossOriginIsolated ?? null }),
@@ -95,16 +98,32 @@ export function frontEndSection({ native, node, chromium, loadAverage }) {
 
 /** The front-end table: one row per mode, native and wasm side by side. */
 export function frontEndLines(fe) {
-  const cell = (m, key) => (m ? f(m[key], 0) : 'n/a');
-  const ratio = (m, key) => (m && fe.native?.[key] ? ` (${f(m[key] / fe.native[key], 2)} of native)` : '');
+  const cell = (m, key) => {
+    if (!m) return 'n/a';
+    const range = m.range?.[key];
+    return range ? `${f(m[key], 0)} (${f(range[0], 0)}-${f(range[1], 0)})` : f(m[key], 0);
+  };
+  const ratio = (m, key) => (m && fe.native?.[key] ? `, ${f(m[key] / fe.native[key], 2)} of native` : '');
   return [
     '',
-    `front end, seconds of audio per second (best run; ${f(fe.audioSeconds, 1)} s of espeak-ng speech at ${fe.sampleRate} Hz${fe.simd128 ? ', wasm +simd128' : ''})`,
+    `front end, seconds of audio per second: median of ${fe.native?.runs ?? fe.wasmNode?.runs ?? 'n/a'} runs (slowest-fastest); ${f(fe.audioSeconds, 1)} s of espeak-ng speech at ${fe.sampleRate} Hz; ${simdText(fe.simd)}`,
     `| front end | native (${fe.native?.clock ?? 'n/a'}) | wasm in Node ${fe.wasmNode?.node ?? ''} (process CPU time) | wasm in ${fe.wasmChromium?.browser ?? 'Chromium'} Worker (performance.now()) |`,
     '|---|---:|---:|---:|',
     `| batch | ${cell(fe.native, 'batch')} | ${cell(fe.wasmNode, 'batch')}${ratio(fe.wasmNode, 'batch')} | ${cell(fe.wasmChromium, 'batch')}${ratio(fe.wasmChromium, 'batch')} |`,
     `| streaming, ${fe.block}-sample blocks | ${cell(fe.native, 'streaming')} | ${cell(fe.wasmNode, 'streaming')}${ratio(fe.wasmNode, 'streaming')} | ${cell(fe.wasmChromium, 'streaming')}${ratio(fe.wasmChromium, 'streaming')} |`,
   ];
+}
+
+/** What the built module's code section says about SIMD (bench/wasm-simd.mjs). */
+function simdText(simd) {
+  if (!simd) return 'wasm SIMD use not inspected';
+  return simd.usesSimd ? `the wasm uses SIMD (${simd.simdInstructions} v128 instructions in ${simd.functions} functions)` : `the wasm uses no SIMD instruction (${simd.functions} functions)`;
+}
+
+/** A speed as "median (slowest-fastest)". */
+function speedText(m) {
+  const range = m.timesRealTimeRange;
+  return range ? `${f(m.timesRealTime, 0)}x (${f(range[0], 0)}-${f(range[1], 0)})` : `${f(m.timesRealTime, 0)}x`;
 }
 
 const f = (x, d = 2) => (x === null || x === undefined || Number.isNaN(x) ? 'n/a' : Number(x).toFixed(d));
@@ -113,10 +132,11 @@ export function printTable(r) {
   const lines = [];
   const n = r.native;
   if (n) {
-    lines.push('', `native (${n.clock}, ${f(n.audio_seconds, 1)} s of speech at ${n.sample_rate} Hz)`, '| stage | x real time | notes |', '|---|---:|---|');
+    lines.push('', `native (${n.clock}, ${f(n.audio_seconds, 1)} s of speech at ${n.sample_rate} Hz, median of ${n.runs} runs with the slowest-fastest range)`, '| stage | x real time | notes |', '|---|---:|---|');
     for (const s of Object.values(n.stages)) {
       const notes = s.mean_us_per_face ? `${f(s.mean_us_per_face, 1)} us mean, ${f(s.p99_us_per_face, 1)} us p99 per 40 ms` : '';
-      lines.push(`| ${s.label} | ${f(s.audio_seconds_per_second, 0)} | ${notes} |`);
+      const range = s.slowest_audio_seconds_per_second === undefined ? '' : ` (${f(s.slowest_audio_seconds_per_second, 0)}-${f(s.fastest_audio_seconds_per_second, 0)})`;
+      lines.push(`| ${s.label} | ${f(s.audio_seconds_per_second, 0)}${range} | ${notes} |`);
     }
     if (n.soak) lines.push(`| soak: ${n.soak.audio_seconds} s streamed | | ${n.soak.faces}/${n.soak.expected_faces} faces, ${n.soak.allocations_while_streaming} allocations, delay ${f(n.soak.delay_min_ms, 1)}..${f(n.soak.delay_max_ms, 1)} ms |`);
   }
@@ -126,12 +146,12 @@ export function printTable(r) {
   const b = r.browser;
   const w = workletPer40(r);
   if (b && w) {
-    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine)`, '| engine | worklet ms / 40 ms (median, best) | Worker ms / 40 ms (mean, p99) | peer / ours | first movement / onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
+    lines.push('', `browser (${b.userAgent.match(/Chrom\w*\/[\d.]+/)?.[0] ?? 'Chromium'}, ${b.sampleRate} Hz, same audio for every engine; worklet: median of ${w.ours.runs} runs, fastest-slowest)`, '| engine | worklet ms / 40 ms (median, fastest-slowest) | Worker ms / 40 ms (mean, p99) | peer / ours | first movement / onset / release lag "aah" (ms) | onset / release lag tone (ms) |', '|---|---:|---:|---:|---:|---:|');
     for (const e of ENGINES) {
       const pf = b.perFrame[e];
       const la = b.latency.aah[e];
       const lt = b.latency.tone[e];
-      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].best, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.moveLagMs, 0)} / ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
+      lines.push(`| ${e} | ${f(w[e].median, 3)}, ${f(w[e].min, 3)}-${f(w[e].max, 3)} | ${f(pf.mean, 3)}, ${f(pf.p99, 3)} | ${e === 'ours' ? '1' : f(w[e].median / w.ours.median, 1)} | ${f(la.moveLagMs, 0)} / ${f(la.onsetLagMs, 0)} / ${f(la.releaseLagMs, 0)} (${la.responded}/${la.bursts}) | ${f(lt.onsetLagMs, 0)} / ${f(lt.releaseLagMs, 0)} (${lt.responded}/${lt.bursts}) |`);
     }
     const lu = b.latency.aah.ours_unsmoothed;
     if (lu) lines.push(`| ours, smoothing off | | | | ${f(lu.moveLagMs, 0)} / ${f(lu.onsetLagMs, 0)} / ${f(lu.releaseLagMs, 0)} (${lu.responded}/${lu.bursts}) | ${f(b.latency.tone.ours_unsmoothed.onsetLagMs, 0)} / ${f(b.latency.tone.ours_unsmoothed.releaseLagMs, 0)} |`);
@@ -139,12 +159,12 @@ export function printTable(r) {
     if (nw) {
       lines.push('', `same wasm and JS in Node ${nw.node} (V8), process CPU time per 40 ms: mean / p99`);
       lines.push(`| ${ENGINES.map((e) => `${e} ${f(nw.live[e].mean, 3)} / ${f(nw.live[e].p99, 3)} ms`).join(' | ')} |`);
-      lines.push(`file mode: exact ${f(nw.file.exact.timesRealTime, 0)}x, paper ${f(nw.file.paper.timesRealTime, 0)}x, realtime ${f(nw.file.realtime.timesRealTime, 0)}x real time; model parse ${f(nw.parse.p50, 1)} ms`);
+      lines.push(`file mode, x real time, median of ${nw.file.exact.runs} runs (slowest-fastest): exact ${speedText(nw.file.exact)}, paper ${speedText(nw.file.paper)}, realtime ${speedText(nw.file.realtime)}; model parse ${f(nw.parse.p50, 1)} ms (median)`);
     }
     const fm = b.fileMode;
-    lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s): exact ${f(fm.exact.timesRealTime, 0)}x, paper ${f(fm.paper.timesRealTime, 0)}x, realtime ${f(fm.realtime.timesRealTime, 0)}x real time`);
+    lines.push('', `file mode in a Worker (${f(fm.audioSeconds, 1)} s), x real time, median of ${fm.exact.runs} runs (slowest-fastest): exact ${speedText(fm.exact)}, paper ${speedText(fm.paper)}, realtime ${speedText(fm.realtime)}`);
     lines.push(`model fetch ${f(b.fetchParse.fetch.p50, 1)} ms + parse ${f(b.fetchParse.parse.p50, 1)} ms (Worker, median of ${b.fetchParse.parse.n}); LiveSynth construction in the worklet ${f(b.workletConstruct.msEach, 1)} ms`);
-    if (r.sizes) lines.push(`sizes: wasm ${f(r.sizes.wasmBytes / 1000, 0)} KB (${f(r.sizes.wasmGzipBytes / 1000, 0)} KB gzipped), model ${f(r.sizes.modelBytes / 1000, 0)} KB (${f(r.sizes.modelGzipBytes / 1000, 0)} KB gzipped)`);
+    if (r.sizes) lines.push(`sizes: wasm ${f(r.sizes.wasmBytes / 1000, 0)} KB (${f(r.sizes.wasmGzipBytes / 1000, 0)} KB gzipped; ${simdText(r.sizes.simd)}), model ${f(r.sizes.modelBytes / 1000, 0)} KB (${f(r.sizes.modelGzipBytes / 1000, 0)} KB gzipped)`);
     const sk = soakSummary(b);
     if (sk) {
       lines.push(`worklet soak: ${f(sk.seconds, 0)} s of real time, ${sk.faces} faces (${f(sk.facesPerSecond, 4)} per s); faces behind the audio clock ${sk.lagMin}..${sk.lagMax} over ${sk.reports} reports; wasm memory ${sk.memoryFirst} -> ${sk.memoryLast} bytes; ${sk.dropped} dropped; ${f(sk.cpuPer40, 3)} ms CPU per 40 ms (summed Date.now() deltas)`);

@@ -15,7 +15,7 @@
 //           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
-// (git-ignored); the wlipsync profile is copied there from ../shared/peers.
+// (git-ignored). wlipsync's example profile ships in bench/peers/ (MIT, LICENSE-wLipSync.txt).
 import { spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, readFileSync, statSync, writeFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
@@ -25,6 +25,7 @@ import { gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
 import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
+import { wasmSimdUse } from './wasm-simd.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const work = join(repo, 'bench/.work');
@@ -195,13 +196,18 @@ const PKG_DIR = 'bench/.work/pkg';
 function sizes(opts) {
   const modelPath = opts.model;
   const wasm = readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm'));
-  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
+  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length, simd: builtSimd() };
   if (modelPath) {
     const model = readFileSync(modelPath);
     out.modelBytes = model.length;
     out.modelGzipBytes = gzipSync(model, { level: 9 }).length;
   }
   return out;
+}
+
+/** SIMD use of the module just built, read from its code section (bench/wasm-simd.mjs). */
+function builtSimd() {
+  return wasmSimdUse(readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm')));
 }
 
 function buildWasm(opts) {
@@ -233,10 +239,7 @@ async function withBenchPage(opts, body) {
 
 async function browser(opts, inputs) {
   buildWasm(opts);
-  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
-  const profile = join(peers, 'wlipsync-example-profile.json');
-  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
-  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
+  copyFileSync(join(repo, 'bench/peers/wlipsync-example-profile.json'), join(work, 'wlipsync-profile.json'));
   copyFileSync(opts.model, join(work, 'model.lsm'));
 
   step('wasm in Node (same V8, process CPU time)');
@@ -248,7 +251,7 @@ async function browser(opts, inputs) {
   step('browser: headless Chromium');
   return withBenchPage(opts, async (page) => {
     const soakSeconds = opts.long ? 600 : opts.quick ? 10 : 60;
-    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, frontEndRuns: frontEndRuns(opts), soakSeconds };
+    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 5, frontEndRuns: frontEndRuns(opts), soakSeconds };
     const result = await page.evaluate((c) => window.runBench(c), cfg);
     result.latency = {};
     for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
@@ -280,7 +283,7 @@ async function frontEndOnly(opts, haveModel) {
   step('front end in wasm, headless Chromium Worker');
   const chromium = await withBenchPage(opts, (page) => page.evaluate((c) => window.runFrontEndBench(c), { runs, withModel: haveModel }));
   load.after = loadavg();
-  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load });
+  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load, simd: builtSimd() });
   const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
   results.frontEnd = section;
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
@@ -310,12 +313,11 @@ async function main() {
   if (!opts.skip.has('browser') && haveModel) {
     results.browser = await browser(opts, inputs);
     results.sizes = sizes(opts);
-    results.sizes.simd128 = true;
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
   if (results.native || results.browser) {
-    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load });
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load, simd: results.sizes?.simd ?? null });
   }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);

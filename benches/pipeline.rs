@@ -1,14 +1,18 @@
 //! Native speed of the whole pipeline: `cargo bench --bench pipeline`.
 //!
-//! Prints a table first (best of several runs over the same recording), then runs short
-//! criterion benchmarks. With `BENCH_JSON=path` it writes the table as JSON and skips criterion
-//! (this is how `npm run bench` calls it).
+//! Prints a table first (the median of several runs over the same recording, with the fastest
+//! and slowest), then runs short criterion benchmarks. With `BENCH_JSON=path` it writes the table
+//! as JSON and skips criterion (this is how `npm run bench` calls it). Each decoder is timed with
+//! the paper's settings and with the product's (soft output, voicing, refiners: what the CLI, the
+//! file mode and the worklet run). A stage that fails or produces nothing stops the bench with
+//! an error instead of reporting a speed.
 //!
 //! Inputs, all optional:
 //! - `LIPSYNC_MODEL`: model file (default `models/default.lsm`); without a model only the front
 //!   end is measured, and the table says why.
-//! - `BENCH_AUDIO`: a speech recording (WAV); default 20 s of the synthetic speech-like signal at
-//!   48 kHz.
+//! - `BENCH_AUDIO`: a speech recording (WAV, MP3, OGG, FLAC), or `synthetic` for 20 s of the
+//!   synthetic speech-like signal at 48 kHz (also the default when unset). A recording that cannot
+//!   be decoded is an error.
 //! - `BENCH_STAGES=frontend`: measure the front end only (with the model's front-end
 //!   configuration when there is a model); `npm run bench -- --only frontend` uses this.
 
@@ -17,6 +21,7 @@ mod quanta;
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
@@ -34,29 +39,32 @@ use quanta::{stream_in_quanta, QUANTUM};
 
 const RUNS: usize = 5;
 
+/// Why the bench stops: a stage failed or measured nothing.
+type BenchResult<T> = Result<T, String>;
+
 struct Input {
     audio: Audio,
     source: String,
 }
 
-fn load_input() -> Input {
-    if let Ok(path) = std::env::var("BENCH_AUDIO") {
-        match decode_file(Path::new(&path)) {
-            Ok(audio) => {
-                return Input {
-                    audio,
-                    source: path,
-                }
-            }
-            Err(e) => eprintln!("BENCH_AUDIO={path}: {e}; using the synthetic signal"),
+fn load_input() -> BenchResult<Input> {
+    match std::env::var("BENCH_AUDIO") {
+        Ok(path) if path != "synthetic" => {
+            let audio =
+                decode_file(Path::new(&path)).map_err(|e| format!("BENCH_AUDIO={path}: {e}"))?;
+            Ok(Input {
+                audio,
+                source: path,
+            })
         }
-    }
-    Input {
-        audio: Audio {
-            samples: speech_like(48_000, 20.0, 7),
-            sample_rate: 48_000,
-        },
-        source: "synthetic speech-like signal (features::synthetic::speech_like, seed 7)".into(),
+        _ => Ok(Input {
+            audio: Audio {
+                samples: speech_like(48_000, 20.0, 7),
+                sample_rate: 48_000,
+            },
+            source: "synthetic speech-like signal (features::synthetic::speech_like, seed 7)"
+                .into(),
+        }),
     }
 }
 
@@ -119,19 +127,52 @@ impl CpuClock {
     }
 }
 
-fn best_of(clock: CpuClock, mut f: impl FnMut() -> usize) -> Duration {
-    let origin = Instant::now();
-    (0..RUNS)
-        .map(|_| {
-            let start = clock.now(origin);
-            black_box(f());
-            clock.now(origin).saturating_sub(start)
-        })
-        .min()
-        .unwrap_or_default()
+/// The run times of one stage: the median run and the fastest and slowest.
+#[derive(Clone, Copy)]
+struct Runs {
+    median: Duration,
+    fastest: Duration,
+    slowest: Duration,
 }
 
-/// One row: a stage and how fast it runs.
+impl Runs {
+    fn of(mut times: Vec<Duration>) -> Self {
+        times.sort();
+        let n = times.len();
+        let median = if n % 2 == 1 {
+            times[n / 2]
+        } else {
+            (times[n / 2 - 1] + times[n / 2]) / 2
+        };
+        Self {
+            median,
+            fastest: times[0],
+            slowest: times[n - 1],
+        }
+    }
+}
+
+/// Times `RUNS` runs of `stage`, which returns how many items (frames, faces) it produced; a
+/// stage that fails or produces nothing is an error, not a speed.
+fn timed(
+    clock: CpuClock,
+    name: &str,
+    mut stage: impl FnMut() -> BenchResult<usize>,
+) -> BenchResult<Runs> {
+    let origin = Instant::now();
+    let mut times = Vec::with_capacity(RUNS);
+    for _ in 0..RUNS {
+        let start = clock.now(origin);
+        let produced = black_box(stage().map_err(|e| format!("{name}: {e}"))?);
+        times.push(clock.now(origin).saturating_sub(start));
+        if produced == 0 {
+            return Err(format!("{name}: produced nothing"));
+        }
+    }
+    Ok(Runs::of(times))
+}
+
+/// One row: a stage and how fast it runs (median run; fastest and slowest as extras).
 struct Row {
     key: &'static str,
     label: &'static str,
@@ -139,13 +180,28 @@ struct Row {
     extra: Vec<(&'static str, f64)>,
 }
 
-/// Per-face cost of the live path: the time of the quanta between two faces, over the whole
-/// recording, as (mean, p99, max) in microseconds.
+impl Row {
+    fn new(key: &'static str, label: &'static str, audio_seconds: f64, runs: Runs) -> Self {
+        let speed = |d: Duration| audio_seconds / d.as_secs_f64().max(1e-12);
+        Self {
+            key,
+            label,
+            seconds_per_second: speed(runs.median),
+            extra: vec![
+                ("slowest_audio_seconds_per_second", speed(runs.slowest)),
+                ("fastest_audio_seconds_per_second", speed(runs.fastest)),
+            ],
+        }
+    }
+}
+
+/// Per-face cost of the live path over the whole recording: the time of the quanta between two
+/// faces, as (mean, p99, max) in microseconds, and the number of faces.
 fn realtime_face_costs(
     clock: CpuClock,
     synth: &mut RealtimeSynth,
     samples: &[f32],
-) -> (f64, f64, f64, usize) {
+) -> BenchResult<(f64, f64, f64, usize)> {
     synth.reset();
     let origin = Instant::now();
     let mut costs: Vec<f64> = Vec::with_capacity(samples.len() / 1000 + 8);
@@ -165,48 +221,49 @@ fn realtime_face_costs(
         }
     }
     if costs.is_empty() {
-        return (0.0, 0.0, 0.0, 0);
+        return Err("the real-time synthesiser produced no faces".into());
     }
     let mean = costs.iter().sum::<f64>() / costs.len() as f64;
     costs.sort_by(f64::total_cmp);
     let p99 = costs[((costs.len() as f64 * 0.99) as usize).min(costs.len() - 1)];
-    (mean, p99, costs[costs.len() - 1], costs.len())
+    Ok((mean, p99, costs[costs.len() - 1], costs.len()))
 }
 
 /// Where offline synthesis spends its time, in ms per second of audio: front end, vector
-/// quantisation, search, smoothing (best of the runs for each).
+/// quantisation, search (median runs).
 fn offline_breakdown(
     clock: CpuClock,
     model: &Model,
     samples: &[f32],
     rate: u32,
     decode: &DecodeSettings,
-) -> Vec<(&'static str, f64)> {
+) -> BenchResult<Vec<(&'static str, f64)>> {
     let seconds = samples.len() as f64 / f64::from(rate);
-    let per_second = |d: Duration| d.as_secs_f64() * 1000.0 / seconds;
-    let Ok(analysis) = analyse(samples, rate, &model.frontend) else {
-        return vec![];
-    };
-    let front = best_of(clock, || {
-        analyse(samples, rate, &model.frontend).map_or(0, |a| a.features.len())
-    });
-    let vq = best_of(clock, || {
-        analysis
+    let per_second = |r: Runs| r.median.as_secs_f64() * 1000.0 / seconds;
+    let analysis =
+        analyse(samples, rate, &model.frontend).map_err(|e| format!("front end: {e}"))?;
+    let front = timed(clock, "front end", || {
+        analyse(samples, rate, &model.frontend)
+            .map(|a| a.features.len())
+            .map_err(|e| e.to_string())
+    })?;
+    let vq = timed(clock, "vector quantisation", || {
+        Ok(analysis
             .features
             .iter()
-            .map(|f| encode(model, f)[0] as usize)
-            .sum()
-    });
+            .map(|f| usize::from(encode(model, f)[0]) + 1)
+            .sum())
+    })?;
     let symbols = face_symbols(model, &analysis);
     let voiced = voiced_faces(&analysis, symbols.len() / FRAMES_PER_FACE, decode);
-    let search = best_of(clock, || {
-        decode_symbols(model, decode, &symbols, &voiced, &mut |_| {}).len()
-    });
-    vec![
+    let search = timed(clock, "search", || {
+        Ok(decode_symbols(model, decode, &symbols, &voiced, &mut |_| {}).len())
+    })?;
+    Ok(vec![
         ("front_end_ms_per_s", per_second(front)),
         ("vq_ms_per_s", per_second(vq)),
         ("search_ms_per_s", per_second(search)),
-    ]
+    ])
 }
 
 /// `BENCH_STAGES=frontend`: only the front-end rows.
@@ -214,118 +271,142 @@ fn frontend_only() -> bool {
     std::env::var("BENCH_STAGES").is_ok_and(|s| s == "frontend")
 }
 
-fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> Vec<Row> {
+/// The real-time configurations timed: the paper's decoder, the product's (`--realtime`, the
+/// file mode's `realtime`) and the worklet's (`LiveSynth`).
+fn realtime_configurations() -> [(&'static str, &'static str, RealtimeOptions); 3] {
+    [
+        (
+            "realtime_step",
+            "real-time step, the paper's decoder (hard output)",
+            RealtimeOptions::default(),
+        ),
+        (
+            "realtime_step_recommended",
+            "real-time step, the product's decoder (soft, voicing, refiner)",
+            RealtimeOptions::recommended(),
+        ),
+        (
+            "realtime_step_live",
+            "real-time step as in the worklet (the product's, early faces)",
+            RealtimeOptions::live(),
+        ),
+    ]
+}
+
+/// The offline configurations timed: each search with the paper's settings and the product's.
+fn offline_configurations() -> [(&'static str, &'static str, DecodeSettings); 4] {
+    [
+        (
+            "offline_paper",
+            "offline, paper search, the paper's decoder",
+            DecodeSettings::paper(),
+        ),
+        (
+            "offline_exact",
+            "offline, exact search, the paper's decoder",
+            DecodeSettings::default(),
+        ),
+        (
+            "offline_paper_recommended",
+            "offline, paper search, the product's decoder",
+            DecodeSettings {
+                search: lipsync_hmm::decoding::SearchKind::Paper,
+                ..DecodeSettings::recommended()
+            },
+        ),
+        (
+            "offline_exact_recommended",
+            "offline, exact search, the product's decoder (the CLI's default)",
+            DecodeSettings::recommended(),
+        ),
+    ]
+}
+
+fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> BenchResult<Vec<Row>> {
     let Audio {
         samples,
         sample_rate: rate,
     } = &input.audio;
     let rate = *rate;
     let seconds = samples.len() as f64 / f64::from(rate);
-    let speed = |d: Duration| seconds / d.as_secs_f64().max(1e-12);
     let cfg = model.map(|m| m.frontend.clone()).unwrap_or_default();
     let mut rows = Vec::new();
 
-    let batch = best_of(clock, || {
-        analyse(samples, rate, &cfg).map_or(0, |a| a.features.len())
-    });
-    rows.push(Row {
-        key: "frontend_batch",
-        label: "front end, batch",
-        seconds_per_second: speed(batch),
-        extra: vec![],
-    });
-    if let Ok(mut front) = StreamingFrontEnd::new(rate, &cfg, realtime::adaptive()) {
-        let streaming = best_of(clock, || stream_in_quanta(&mut front, samples));
-        rows.push(Row {
-            key: "frontend_streaming",
-            label: "front end, streaming (128-sample quanta)",
-            seconds_per_second: speed(streaming),
-            extra: vec![],
-        });
-    }
+    let batch = timed(clock, "front end, batch", || {
+        analyse(samples, rate, &cfg)
+            .map(|a| a.features.len())
+            .map_err(|e| e.to_string())
+    })?;
+    rows.push(Row::new(
+        "frontend_batch",
+        "front end, batch",
+        seconds,
+        batch,
+    ));
+    let mut front = StreamingFrontEnd::new(rate, &cfg, realtime::adaptive())
+        .map_err(|e| format!("streaming front end: {e}"))?;
+    let streaming = timed(clock, "front end, streaming", || {
+        Ok(stream_in_quanta(&mut front, samples))
+    })?;
+    rows.push(Row::new(
+        "frontend_streaming",
+        "front end, streaming (128-sample quanta)",
+        seconds,
+        streaming,
+    ));
     let Some(model) = model else {
-        return rows;
+        return Ok(rows);
     };
     if frontend_only() {
-        return rows;
+        return Ok(rows);
     }
-    let smoothing = SmoothingSettings::default();
-    // The paper's real-time decoder (hard output), and the worklet's configuration
-    // (`RealtimeOptions::live()`, what `wasm::engine::LiveSynth` runs).
-    let paper = RealtimeOptions {
-        smoothing: smoothing.clone(),
-        ..RealtimeOptions::default()
-    };
-    let live = RealtimeOptions {
-        smoothing: smoothing.clone(),
-        ..RealtimeOptions::live()
-    };
-    for (key, label, options) in [
-        (
-            "realtime_step",
-            "real-time step (front end + decoder + smoothing)",
-            paper,
-        ),
-        (
-            "realtime_step_live",
-            "real-time step as in the worklet (soft, low latency)",
-            live,
-        ),
-    ] {
-        match RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options) {
-            Ok(mut synth) => {
-                let mut best = (f64::MAX, 0.0, 0.0, 0);
-                for _ in 0..RUNS {
-                    let run = realtime_face_costs(clock, &mut synth, samples);
-                    if run.0 < best.0 {
-                        best = run;
-                    }
-                }
-                let (mean, p99, max, faces) = best;
-                rows.push(Row {
-                    key,
-                    label,
-                    seconds_per_second: 40_000.0 / mean.max(1e-9),
-                    extra: vec![
-                        ("mean_us_per_face", mean),
-                        ("p99_us_per_face", p99),
-                        ("max_us_per_face", max),
-                        ("faces", faces as f64),
-                    ],
-                });
-            }
-            Err(e) => eprintln!("real-time synthesiser: {e}"),
+    for (key, label, options) in realtime_configurations() {
+        let mut synth = RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options)
+            .map_err(|e| format!("{label}: {e}"))?;
+        let mut runs = Vec::with_capacity(RUNS);
+        for _ in 0..RUNS {
+            runs.push(
+                realtime_face_costs(clock, &mut synth, samples)
+                    .map_err(|e| format!("{label}: {e}"))?,
+            );
         }
-    }
-    for (key, label, decode) in [
-        (
-            "offline_paper",
-            "offline synthesis, paper search",
-            DecodeSettings::paper(),
-        ),
-        (
-            "offline_exact",
-            "offline synthesis, exact search",
-            DecodeSettings::default(),
-        ),
-    ] {
-        let took = best_of(clock, || {
-            synthesize(model, samples, rate, &decode, &smoothing).map_or(0, |t| t.frames.len())
-        });
+        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mean, p99, max, faces) = runs[RUNS / 2];
         rows.push(Row {
             key,
             label,
-            seconds_per_second: speed(took),
-            extra: offline_breakdown(clock, model, samples, rate, &decode),
+            seconds_per_second: 40_000.0 / mean.max(1e-9),
+            extra: vec![
+                ("mean_us_per_face", mean),
+                ("p99_us_per_face", p99),
+                ("max_us_per_face", max),
+                ("fastest_run_mean_us_per_face", runs[0].0),
+                ("slowest_run_mean_us_per_face", runs[RUNS - 1].0),
+                ("faces", faces as f64),
+            ],
         });
     }
-    rows
+    let smoothing = SmoothingSettings::default();
+    for (key, label, decode) in offline_configurations() {
+        let took = timed(clock, label, || {
+            synthesize(model, samples, rate, &decode, &smoothing)
+                .map(|t| t.frames.len())
+                .map_err(|e| e.to_string())
+        })?;
+        let mut row = Row::new(key, label, seconds, took);
+        row.extra.extend(
+            offline_breakdown(clock, model, samples, rate, &decode)
+                .map_err(|e| format!("{label}: {e}"))?,
+        );
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 fn print_table(clock: CpuClock, input: &Input, model_note: &str, rows: &[Row]) {
     println!();
     println!(
-        "native pipeline speed, best of {RUNS} runs over {:.1} s of {} at {} Hz, {}",
+        "native pipeline speed, median of {RUNS} runs (slowest and fastest in the notes) over {:.1} s of {} at {} Hz, {}",
         input.audio.seconds(),
         input.source,
         input.audio.sample_rate,
@@ -379,7 +460,8 @@ fn write_json(
         "model": model_note,
         "stages": stages,
     });
-    std::fs::write(path, serde_json::to_string_pretty(&doc).unwrap_or_default())
+    let text = serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?;
+    std::fs::write(path, text)
 }
 
 fn run_criterion(input: &Input, model: Option<&Model>) {
@@ -395,20 +477,18 @@ fn run_criterion(input: &Input, model: Option<&Model>) {
     group.throughput(Throughput::Elements(seconds.round() as u64));
     let cfg = model.map(|m| m.frontend.clone()).unwrap_or_default();
     group.bench_with_input(BenchmarkId::new("frontend_batch", rate), clip, |b, s| {
-        b.iter(|| analyse(s, rate, &cfg).map_or(0, |a| a.features.len()))
+        b.iter(|| {
+            analyse(s, rate, &cfg)
+                .expect("the front end analyses the clip")
+                .features
+                .len()
+        })
     });
     if let Some(model) = model {
-        let smoothing = SmoothingSettings::default();
-        if let Ok(mut synth) = RealtimeSynth::new(
-            model.clone(),
-            rate,
-            realtime::adaptive(),
-            RealtimeOptions {
-                smoothing: smoothing.clone(),
-                ..RealtimeOptions::default()
-            },
-        ) {
-            group.bench_with_input(BenchmarkId::new("realtime", rate), clip, |b, s| {
+        for (key, label, options) in realtime_configurations() {
+            let mut synth = RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options)
+                .unwrap_or_else(|e| panic!("{label}: {e}"));
+            group.bench_with_input(BenchmarkId::new(key, rate), clip, |b, s| {
                 b.iter(|| {
                     let mut faces = 0usize;
                     for block in s.chunks(QUANTUM) {
@@ -418,13 +498,14 @@ fn run_criterion(input: &Input, model: Option<&Model>) {
                 })
             });
         }
-        for (name, decode) in [
-            ("offline_paper", DecodeSettings::paper()),
-            ("offline_exact", DecodeSettings::default()),
-        ] {
-            group.bench_with_input(BenchmarkId::new(name, rate), clip, |b, s| {
+        let smoothing = SmoothingSettings::default();
+        for (key, label, decode) in offline_configurations() {
+            group.bench_with_input(BenchmarkId::new(key, rate), clip, |b, s| {
                 b.iter(|| {
-                    synthesize(model, s, rate, &decode, &smoothing).map_or(0, |t| t.frames.len())
+                    synthesize(model, s, rate, &decode, &smoothing)
+                        .unwrap_or_else(|e| panic!("{label}: {e}"))
+                        .frames
+                        .len()
                 })
             });
         }
@@ -433,8 +514,14 @@ fn run_criterion(input: &Input, model: Option<&Model>) {
     criterion.final_summary();
 }
 
-fn main() {
-    let input = load_input();
+fn main() -> ExitCode {
+    let input = match load_input() {
+        Ok(input) => input,
+        Err(why) => {
+            eprintln!("bench: {why}");
+            return ExitCode::FAILURE;
+        }
+    };
     let model = load_model();
     let model_note = match &model {
         Ok(m) => format!(
@@ -451,16 +538,23 @@ fn main() {
     };
     let model = model.ok();
     let clock = CpuClock::new();
-    let rows = measure(clock, &input, model.as_ref());
+    let rows = match measure(clock, &input, model.as_ref()) {
+        Ok(rows) => rows,
+        Err(why) => {
+            eprintln!("bench: {why}");
+            return ExitCode::FAILURE;
+        }
+    };
     print_table(clock, &input, &model_note, &rows);
     if let Some(path) = std::env::var_os("BENCH_JSON") {
         let path = PathBuf::from(path);
         if let Err(e) = write_json(&path, clock, &input, &model_note, &rows) {
             eprintln!("cannot write {}: {e}", path.display());
-            std::process::exit(1);
+            return ExitCode::FAILURE;
         }
         println!("wrote {}", path.display());
-        return;
+        return ExitCode::SUCCESS;
     }
     run_criterion(&input, model.as_ref());
+    ExitCode::SUCCESS
 }

@@ -1,8 +1,10 @@
 // Feature extraction speed in wasm, for the Worker (performance.now()) and for Node (process CPU
 // time): the batch and the streaming front end (`FeatureExtractor`, src/wasm/features.rs) over
-// the same recording as the native bench (benches/pipeline.rs), best of `runs`. The samples are
+// the same recording as the native bench (benches/pipeline.rs), the median of `runs` with its spread. The samples are
 // copied into wasm memory once, before timing; each timed call runs the whole recording inside
 // wasm, streaming in 128-sample blocks as the native bench does.
+
+import { summariseRuns } from './runs.js';
 
 /** Block size of the streaming run: the AudioWorklet's render quantum. */
 export const FRONT_END_BLOCK = 128;
@@ -23,8 +25,8 @@ export function measureFrontEnd(FeatureExtractor, { samples, rate, modelBytes, r
         run();
         ms.push(clockMs() - t0);
       }
-      const bestMs = Math.min(...ms);
-      return { frames, ms, bestMs, audioSecondsPerSecond: (seconds * 1000) / bestMs };
+      const summary = summariseRuns(ms, seconds);
+      return { frames, ...summary, audioSecondsPerSecond: summary.timesRealTime };
     };
     return {
       audioSeconds: seconds,

@@ -5,6 +5,7 @@
 import { initSync, Synthesizer, FeatureExtractor } from '../.work/pkg/lipsync_hmm.js';
 import { OurEngine, HeadEngine, WlipEngine, QUANTUM } from './engines.js';
 import { measureFrontEnd } from './frontend.js';
+import { summariseRuns } from './runs.js';
 
 function stats(values) {
   const v = Float64Array.from(values).sort();
@@ -27,8 +28,7 @@ function fileMode({ ourModule, modelBytes, samples, rate, reps }) {
       times.push(performance.now() - t0);
       faces = records.length;
     }
-    const best = Math.min(...times);
-    out[mode] = { ms: times, bestMs: best, timesRealTime: (seconds * 1000) / best, records: faces };
+    out[mode] = { ...summariseRuns(times, seconds), records: faces };
   }
   synth.free();
   return out;
