@@ -406,7 +406,7 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> BenchResult
 fn print_table(clock: CpuClock, input: &Input, model_note: &str, rows: &[Row]) {
     println!();
     println!(
-        "native pipeline speed, median of {RUNS} runs (slowest and fastest in the notes) over {:.1} s of {} at {} Hz, {}",
+        "native pipeline speed, median of {RUNS} runs (slowest-fastest in brackets) over {:.1} s of {} at {} Hz, {}",
         input.audio.seconds(),
         input.source,
         input.audio.sample_rate,
@@ -416,13 +416,22 @@ fn print_table(clock: CpuClock, input: &Input, model_note: &str, rows: &[Row]) {
     println!("| stage | seconds of audio per second | notes |");
     println!("|---|---:|---|");
     for row in rows {
+        let extra = |key: &str| row.extra.iter().find(|(k, _)| *k == key).map(|(_, v)| *v);
+        let range = match (
+            extra("slowest_audio_seconds_per_second"),
+            extra("fastest_audio_seconds_per_second"),
+        ) {
+            (Some(slow), Some(fast)) => format!(" ({slow:.0}-{fast:.0})"),
+            _ => String::new(),
+        };
         let notes: Vec<String> = row
             .extra
             .iter()
+            .filter(|(k, _)| !k.ends_with("est_audio_seconds_per_second"))
             .map(|(k, v)| format!("{k} {v:.2}"))
             .collect();
         println!(
-            "| {} | {:.0} | {} |",
+            "| {} | {:.0}{range} | {} |",
             row.label,
             row.seconds_per_second,
             notes.join(", ")
