@@ -16,7 +16,7 @@
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
 // --only drawn
 //           the drawn mouth of the demo page (bench/drawn.mjs): updates just the `drawn` section
-//           (about two minutes; needs no peers, only the model and, for GRID, --corpus)
+//           (about four minutes; needs no peers, only the model and, for GRID, --corpus)
 // --page-query Q
 //           URL query for the demo page in the drawn-mouth bench (e.g. '?ahead=0.04')
 // --page-dir DIR
