@@ -12,11 +12,12 @@
 // - the worklet's time per 40 ms of audio while the page draws, from the page's statistics, and
 //   the audio thread's CPU time from /proc (scheduler nanoseconds, a clock that resolves it).
 import { spawnSync } from 'node:child_process';
-import { copyFileSync, existsSync, mkdirSync, readFileSync, readdirSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { basename, join } from 'node:path';
 import { startAppServer } from './serve.mjs';
 import { piecewiseAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
+import { AUDIO_THREAD, processesWith, threadCpuNs, threadsBelow } from '../e2e/support/threads.mjs';
 import {
   bestLag, drawnOnClocks, fileClock, interpolator, median, onsets, quantile, streamOrigin,
 } from './drawn-analysis.mjs';
@@ -63,66 +64,6 @@ function gridInput(corpus, work, clips, split) {
   return { wav, clips: ids, split, seconds: start, speaker: { times, heights } };
 }
 
-/** Processes whose command line contains `marker`. */
-function processesWith(marker) {
-  return readdirSync('/proc').filter((n) => /^\d+$/.test(n)).filter((n) => {
-    try {
-      return readFileSync(`/proc/${n}/cmdline`, 'utf8').includes(marker);
-    } catch {
-      return false;
-    }
-  }).map(Number);
-}
-
-/** Threads of the processes `roots` and below whose name matches `pattern`: [{pid, tid, comm}]. */
-function threadsBelow(roots, pattern) {
-  const children = new Map();
-  for (const name of readdirSync('/proc')) {
-    if (!/^\d+$/.test(name)) continue;
-    try {
-      const stat = readFileSync(`/proc/${name}/stat`, 'utf8');
-      const ppid = Number(stat.slice(stat.lastIndexOf(')') + 2).split(' ')[1]);
-      if (!children.has(ppid)) children.set(ppid, []);
-      children.get(ppid).push(Number(name));
-    } catch {
-      // The process ended while we looked.
-    }
-  }
-  const out = [];
-  const queue = [...roots];
-  const seen = new Set();
-  while (queue.length) {
-    const pid = queue.shift();
-    if (seen.has(pid)) continue;
-    seen.add(pid);
-    queue.push(...(children.get(pid) ?? []));
-    let tids = [];
-    try {
-      tids = readdirSync(`/proc/${pid}/task`);
-    } catch {
-      continue;
-    }
-    for (const tid of tids) {
-      try {
-        const comm = readFileSync(`/proc/${pid}/task/${tid}/comm`, 'utf8').trim();
-        if (pattern.test(comm)) out.push({ pid, tid: Number(tid), comm });
-      } catch {
-        // The thread ended.
-      }
-    }
-  }
-  return out;
-}
-
-/** Nanoseconds a thread has run on a CPU (/proc/<pid>/task/<tid>/schedstat, first field). */
-function threadCpuNs({ pid, tid }) {
-  try {
-    return Number(readFileSync(`/proc/${pid}/task/${tid}/schedstat`, 'utf8').split(' ')[0]);
-  } catch {
-    return NaN;
-  }
-}
-
 /** Headless Chromium with `wav` as its microphone on the demo page (`webDir`, models from
  * `modelDir`); `body(page)` measures. */
 async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
@@ -146,10 +87,10 @@ async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
   }
 }
 
-/** The page's audio threads: Chromium runs an AudioWorklet on an "AudioWorkerThread" (names are
- * cut to 15 characters); its processes carry the fake microphone's path on their command line. */
+/** The page's audio threads (Chromium's processes carry the fake microphone's path on their
+ * command line). */
 function audioThreadsOf(wav) {
-  return threadsBelow(processesWith(wav), /^AudioWorkerThre/);
+  return threadsBelow(processesWith(wav), AUDIO_THREAD);
 }
 
 /** CPU ms per 40 ms of audio of each thread between two readings. */

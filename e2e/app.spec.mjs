@@ -8,6 +8,7 @@ import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
 import { mouthPixels } from './support/mouth.mjs';
 import { watchConsole } from './support/live.mjs';
+import { AUDIO_THREAD, processesWith, threadCpuNs, threadsBelow } from './support/threads.mjs';
 
 async function openPage(page) {
   await page.goto('/');
@@ -61,12 +62,15 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   await expect(page.locator('#latency')).toHaveText(/ms per 40 ms frame/, { timeout: 10_000 });
 
   // One loop of the file (about 10 s), sampling the mouth region meanwhile.
+  const audioThreads = threadsBelow(processesWith(SPEECH_WAV), AUDIO_THREAD);
+  const cpuBefore = audioThreads.map(threadCpuNs);
   const start = await page.evaluate(() => ({ faces: window.lipsync.liveFaces.length, at: performance.now() }));
   const signatures = [];
   for (let i = 0; i < 40; i++) {
     signatures.push(await mouthSignature(page));
     await page.waitForTimeout(250);
   }
+  const cpuAfter = audioThreads.map(threadCpuNs);
   const run = await page.evaluate(() => ({
     faces: window.lipsync.liveFaces,
     levels: window.lipsync.levels(),
@@ -118,12 +122,16 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(speech.length).toBeGreaterThan(50);
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
   expect(run.stats.dropped).toBe(0);
-  // The worklet's cost per 40 ms, mean over the session (bench/README.md has the benchmark): a
-  // loose ceiling at 10x the 0.1 ms target, as a regression guard. Chromium's worklet only has
-  // Date.now(), whose 1 ms steps make a single reading noisy, so the guard is not closer.
+  // The audio thread's CPU time per 40 ms of audio, from the kernel: Chromium's own graph (about
+  // 0.5 ms in headless Chromium, bench/README.md) plus our processor (0.1-0.35 ms). A loose
+  // ceiling, a regression guard only: the benchmark has the figures. The page's own figure uses
+  // the worklet's Date.now(), which cannot resolve it; it only has to be there.
+  expect(audioThreads.length).toBeGreaterThan(0);
+  const threadMs = cpuAfter.reduce((sum, ns, i) => sum + (ns - cpuBefore[i]) / 1e6, 0) / (audioSeconds / 0.04);
+  console.log(`mic: audio thread CPU ${threadMs.toFixed(3)} ms per 40 ms of audio (${audioThreads.map((t) => t.comm).join(', ')})`);
+  expect(threadMs).toBeLessThan(1.25);
   expect(run.stats.clock).toMatch(/now\(\)/);
   expect(run.stats.frames).toBeGreaterThan(100);
-  expect(run.stats.sessionMs).toBeLessThan(1);
   // The mouth on the canvas moved while speaking, and its opening follows the lip height
   // of the live face drawn (the samples land wherever the load lets them, so the test asks
   // for agreement with the drawn face, not for a fixed fraction of the widest opening seen).
@@ -153,6 +161,7 @@ test('microphone: skipping calibration switches to adaptive means at once', asyn
     .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 20_000 })
     .toBeGreaterThan(4);
   // The skip started a new stream: the page's faces and levels are that stream's.
+  const cpuAfter = audioThreads.map(threadCpuNs);
   const run = await page.evaluate(() => ({
     faces: window.lipsync.liveFaces,
     levels: window.lipsync.levels(),
