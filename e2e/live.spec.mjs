@@ -100,3 +100,31 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
     expect(problems).toEqual([]);
   });
 });
+
+test('the live track draws each face at the centre of its 40 ms, interpolates, extrapolates a bounded time', async ({ page }) => {
+  await page.goto('/');
+  const got = await page.evaluate(async () => {
+    const { LiveTrack, StreamClock } = await import('/live-track.js');
+    // A shape whose lip height (y66 - y62, entries 37 and 29) is `v`.
+    const face = (index, v) => ({ index, shape: Float32Array.from({ length: 54 }, (_, i) => (i === 37 ? v : 0)) });
+    const lip = (s) => (s ? s[37] - s[29] : null);
+    const track = new LiveTrack({ horizon: 0.02 });
+    const out = { empty: lip(track.shapeAt(0)) };
+    track.push(face(0, 0));
+    track.push(face(1, 1));
+    out.at = [0, 0.02, 0.04, 0.06, 0.07, 0.2].map((t) => lip(track.shapeAt(t)));
+    track.push(face(2, 3));
+    track.push(face(2, 2)); // a refined estimate of the same face replaces the first
+    out.refined = lip(track.shapeAt(0.1));
+    const clock = new StreamClock();
+    clock.observe(1.0, 1000);
+    clock.observe(1.05, 1060); // delivered 10 ms late: the earlier message gives the mapping
+    out.clock = clock.at(1100);
+    return out;
+  });
+  expect(got.empty).toBeNull();
+  const expected = [0, 0, 0.5, 1, 1.25, 1.5];
+  got.at.forEach((v, i) => expect(v).toBeCloseTo(expected[i], 5));
+  expect(got.refined).toBeCloseTo(2, 5);
+  expect(got.clock).toBeCloseTo(1.1, 9);
+});
