@@ -9,10 +9,11 @@
 //
 // Timing: every quantum's work (meter, engine, messages) is timed and summed per 40 ms of audio
 // (counted in samples, not by a clock). The clock is performance.now() where the worklet has it;
-// Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, but
-// with the quantum starting at a random point of the millisecond its expected value is the true
-// cost, so the mean over many frames resolves it (the 99th percentile of single frames does not,
-// and the statistics say which clock they used). The page gets both about once a second.
+// Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, whose
+// mean over many frames is the true cost only if quanta start at random points of the
+// millisecond. Timer-driven audio devices (headless Chromium's) start each callback just after a
+// tick, so there the mean reads low or high; the statistics say which clock they used, and
+// bench/README.md measures the cost with the kernel's clock. The page gets them once a second.
 
 import './polyfill.js';
 import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
