@@ -204,6 +204,15 @@ export function shiftedTracks(samples, rate) {
   });
 }
 
+function referenceWindow(shifted, shiftMs, from, length) {
+  return referenceTrackUnder(shifted, () => shiftMs, from, length);
+}
+
+function variance(values) {
+  const mean = values.reduce((a, b) => a + b, 0) / values.length;
+  return values.reduce((a, b) => a + (b - mean) ** 2, 0) / values.length;
+}
+
 /** The reference's 10 ms RMS value for measured frame `frame` under a shift of `shiftMs`. */
 function referenceAt(shifted, shiftMs, frame) {
   const ms = Math.round(shiftMs);
@@ -253,5 +262,49 @@ export function driftAlignment(measured, shifted, { start, length, maxDriftMsPer
     driftMsPerSecond: best.drift,
     driftMs: (best.drift * length) / 100,
     frames: length,
+  };
+}
+
+/**
+ * Aligns a measured 10 ms track to a looping reference window by window (the drawn-mouth bench
+ * maps a long capture onto its file with it; the level test uses one alignment, driftAlignment):
+ * a real-time input path under load drops or inserts a few milliseconds now and then, which
+ * shifts everything after it. The first window searches the whole loop; each later window
+ * searches `maxStepMs` around the previous shift (silent windows keep it). Returns the
+ * correlation of the whole measured stretch with the reference so aligned, the gain between
+ * them, and every window's shift.
+ */
+export function piecewiseAlignment(measured, shifted, { start, length, windowFrames = 50, maxStepMs = 150 }) {
+  const loopMs = shifted[0].length * 10;
+  const windows = [];
+  const alignedMeasured = [];
+  const alignedReference = [];
+  let shiftMs = null;
+  for (let from = start; from < start + length; from += windowFrames) {
+    const n = Math.min(windowFrames, start + length - from);
+    const window = measured.slice(from, from + n);
+    let best = { shiftMs, r: 0 };
+    if (variance(window) > 1e-10) {
+      const candidates = shiftMs === null ? range(0, loopMs) : range(shiftMs - maxStepMs, shiftMs + maxStepMs + 1);
+      best = { shiftMs: null, r: -Infinity };
+      for (const candidate of candidates) {
+        const r = pearson(window, referenceWindow(shifted, candidate, from, n));
+        if (r > best.r) best = { shiftMs: candidate, r };
+      }
+      shiftMs = best.shiftMs;
+    }
+    windows.push({ from, shiftMs, r: best.r });
+    if (shiftMs === null) continue;
+    alignedMeasured.push(...window);
+    alignedReference.push(...referenceWindow(shifted, shiftMs, from, n));
+  }
+  const sum = (values) => values.reduce((a, b) => a + b, 0);
+  const shifts = windows.map((w) => w.shiftMs).filter((s) => s !== null);
+  return {
+    r: alignedMeasured.length > 0 ? pearson(alignedMeasured, alignedReference) : 0,
+    gain: sum(alignedMeasured) / sum(alignedReference),
+    driftMs: shifts.length > 0 ? shifts[shifts.length - 1] - shifts[0] : 0,
+    frames: alignedMeasured.length,
+    windows,
   };
 }
