@@ -14,8 +14,17 @@
 // --only frontend
 //           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
+// --only drawn
+//           the drawn mouth of the demo page (bench/drawn.mjs): updates just the `drawn` section
+//           (about four minutes; needs no peers, only the model and, for GRID, --corpus)
+// --page-query Q
+//           URL query for the demo page in the drawn-mouth bench (e.g. '?ahead=0.04')
+// --page-dir DIR
+//           the page to serve in the drawn-mouth bench instead of web/ (another checkout's web/)
+// --drawn-split S
+//           GRID split the drawn-mouth bench plays (default test; train to tune the drawing)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
-// (git-ignored); the wlipsync profile is copied there from ../shared/peers.
+// (git-ignored). wlipsync's example profile ships in bench/peers/ (MIT, LICENSE-wLipSync.txt).
 import { spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, readFileSync, statSync, writeFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
@@ -24,7 +33,10 @@ import { fileURLToPath } from 'node:url';
 import { gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
+import { drawnBench } from './drawn.mjs';
+import { drawnLines } from './drawn-report.mjs';
 import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
+import { wasmSimdUse } from './wasm-simd.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const work = join(repo, 'bench/.work');
@@ -41,8 +53,11 @@ function parseArgs(argv) {
     else if (a === '--out') o.out = resolve(argv[++i]);
     else if (a === '--only') {
       o.only = argv[++i];
-      if (o.only !== 'frontend') throw new Error(`--only ${o.only}: only 'frontend' is supported`);
+      if (!['frontend', 'drawn'].includes(o.only)) throw new Error(`--only ${o.only}: 'frontend' or 'drawn'`);
     }
+    else if (a === '--page-query') o.pageQuery = argv[++i];
+    else if (a === '--drawn-split') o.drawnSplit = argv[++i];
+    else if (a === '--page-dir') o.pageDir = resolve(argv[++i]);
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
   }
@@ -195,13 +210,18 @@ const PKG_DIR = 'bench/.work/pkg';
 function sizes(opts) {
   const modelPath = opts.model;
   const wasm = readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm'));
-  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
+  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length, simd: builtSimd() };
   if (modelPath) {
     const model = readFileSync(modelPath);
     out.modelBytes = model.length;
     out.modelGzipBytes = gzipSync(model, { level: 9 }).length;
   }
   return out;
+}
+
+/** SIMD use of the module just built, read from its code section (bench/wasm-simd.mjs). */
+function builtSimd() {
+  return wasmSimdUse(readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm')));
 }
 
 function buildWasm(opts) {
@@ -233,10 +253,7 @@ async function withBenchPage(opts, body) {
 
 async function browser(opts, inputs) {
   buildWasm(opts);
-  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
-  const profile = join(peers, 'wlipsync-example-profile.json');
-  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
-  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
+  copyFileSync(join(repo, 'bench/peers/wlipsync-example-profile.json'), join(work, 'wlipsync-profile.json'));
   copyFileSync(opts.model, join(work, 'model.lsm'));
 
   step('wasm in Node (same V8, process CPU time)');
@@ -248,7 +265,7 @@ async function browser(opts, inputs) {
   step('browser: headless Chromium');
   return withBenchPage(opts, async (page) => {
     const soakSeconds = opts.long ? 600 : opts.quick ? 10 : 60;
-    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, frontEndRuns: frontEndRuns(opts), soakSeconds };
+    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 5, frontEndRuns: frontEndRuns(opts), soakSeconds };
     const result = await page.evaluate((c) => window.runBench(c), cfg);
     result.latency = {};
     for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
@@ -280,12 +297,31 @@ async function frontEndOnly(opts, haveModel) {
   step('front end in wasm, headless Chromium Worker');
   const chromium = await withBenchPage(opts, (page) => page.evaluate((c) => window.runFrontEndBench(c), { runs, withModel: haveModel }));
   load.after = loadavg();
-  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load });
+  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load, simd: builtSimd() });
   const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
   results.frontEnd = section;
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
   console.log(frontEndLines(section).join('\n'));
   console.log(`\nupdated the frontEnd section of ${opts.out} (load average ${load.before[0].toFixed(1)} before, ${load.after[0].toFixed(1)} after, on ${cpus().length} cores)`);
+}
+
+/** The demo page's drawn mouth (bench/drawn.mjs) on the run's "aah" bursts and GRID clips. */
+function drawn(opts, inputs) {
+  step('drawn mouth: the demo page with the bursts and GRID clips as its microphone');
+  return drawnBench({ repo, work, pkgDir: PKG_DIR, model: opts.model, corpus: opts.corpus, inputs, quick: opts.quick, query: opts.pageQuery ?? '', split: opts.drawnSplit ?? 'test', webDir: opts.pageDir });
+}
+
+/** `--only drawn`: the drawn-mouth bench alone, into the `drawn` section of the --out file. */
+async function drawnOnly(opts) {
+  step('inputs (espeak-ng, sox)');
+  const inputs = prepareInputs();
+  buildWasm(opts);
+  const section = await drawn(opts, inputs);
+  const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
+  results.drawn = section;
+  writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
+  console.log(drawnLines(section).join('\n'));
+  console.log(`\nupdated the drawn section of ${opts.out}`);
 }
 
 // ---- main ---------------------------------------------------------------------------------
@@ -296,6 +332,10 @@ async function main() {
   if (opts.only === 'frontend') {
     if (!haveModel) console.log(`no model at ${opts.model}: the front end runs with its default configuration`);
     return frontEndOnly(opts, haveModel);
+  }
+  if (opts.only === 'drawn') {
+    if (!haveModel) throw new Error(`no model at ${opts.model}: the drawn-mouth bench needs one (--model PATH)`);
+    return drawnOnly(opts);
   }
   if (!haveModel) {
     console.log(`no model at ${opts.model}: pass --model PATH or set LIPSYNC_MODEL (a GRID-trained model is made by 'lipsync train'); only the front end and the sizes are measured`);
@@ -310,12 +350,12 @@ async function main() {
   if (!opts.skip.has('browser') && haveModel) {
     results.browser = await browser(opts, inputs);
     results.sizes = sizes(opts);
-    results.sizes.simd128 = true;
+    if (!opts.skip.has('drawn')) results.drawn = await drawn(opts, inputs);
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
   if (results.native || results.browser) {
-    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load });
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load, simd: results.sizes?.simd ?? null });
   }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);

@@ -2,8 +2,9 @@
 // the face renderer, as ES modules. See docs/js-api.md.
 
 import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
+import { LiveTrack, StreamClock } from './live-track.js';
 
-export { createEyes, drawFace, SHAPE_LENGTH };
+export { createEyes, drawFace, LiveTrack, SHAPE_LENGTH, StreamClock };
 
 /** Seconds of audio one face covers (25 faces per second). */
 export const FACE_SECONDS = 0.04;
@@ -114,10 +115,14 @@ export class LipSyncNode {
 
   dispatch(data) {
     if (data.type === 'face') {
-      if (data.epoch !== this.epoch || !this.onface) return;
+      if (data.epoch !== this.epoch) return;
+      // The levels completed since the last message travel with the face.
+      if (data.levelsCount > 0) this.onlevels?.(data.levelsFirst, data.levels, data.levelsCount);
+      if (!this.onface) return;
       const face = faceFromRecord(data.record);
       face.time = face.audioEnd;
       face.contextTime = data.contextTime;
+      face.streamTime = data.streamTime;
       face.calibration = data.calibration;
       this.onface(face);
     } else if (data.type === 'levels') {

@@ -43,6 +43,49 @@ export function makeSpeechWav() {
   return SPEECH_WAV;
 }
 
+/** A fake microphone whose first word ("Father", open from its first vowel) starts 0.3 s in. */
+export const FIRST_WORD_WAV = join(ARTIFACTS, 'first-word.wav');
+/** Where the first word of FIRST_WORD_WAV starts, and its words. */
+export const FIRST_WORD = { onset: 0.3, text: 'Father walked home along the harbour.', word: 'Father' };
+/** A fake microphone delivering digital silence. */
+export const SILENCE_WAV = join(ARTIFACTS, 'digital-silence.wav');
+
+/**
+ * Writes FIRST_WORD_WAV: 0.3 s of digital silence, the sentence (espeak-ng's leading silence cut
+ * at -50 dB), 1.5 s of silence. Returns the first word's end (s), from the word synthesised
+ * alone the same way.
+ */
+export function makeFirstWordWav() {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  const trimmed = (text, name, ends) => {
+    const raw = join(ARTIFACTS, `${name}-espeak.wav`);
+    const out = join(ARTIFACTS, `${name}.wav`);
+    const cut = ['silence', '1', '0.005', '-50d'];
+    const trailing = ends ? ['reverse', ...cut, 'reverse'] : [];
+    run('espeak-ng', ['-v', 'en', '-s', '150', '-w', raw, text]);
+    run('sox', [raw, '-r', '48000', '-c', '1', '-b', '16', out, ...cut, ...trailing, 'gain', '-n', '-3']);
+    rmSync(raw);
+    return out;
+  };
+  const sentence = trimmed(FIRST_WORD.text, 'first-word-sentence', false);
+  trimmed(FIRST_WORD.word, 'first-word-alone', true);
+  run('sox', [sentence, FIRST_WORD_WAV, 'pad', String(FIRST_WORD.onset), '1.5']);
+  return firstWordEnd();
+}
+
+/** The end (s) of FIRST_WORD_WAV's first word, as makeFirstWordWav measured it. */
+export function firstWordEnd() {
+  const word = readWav(join(ARTIFACTS, 'first-word-alone.wav'));
+  return FIRST_WORD.onset + word.samples.length / word.rate;
+}
+
+/** Writes SILENCE_WAV: 4 s of zeros at 48 kHz. */
+export function makeSilenceWav() {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  run('sox', ['-n', '-r', '48000', '-c', '1', '-b', '16', SILENCE_WAV, 'trim', '0', '4']);
+  return SILENCE_WAV;
+}
+
 /** Reads a PCM 16-bit WAV into mono floats (channel 0). */
 export function readWav(path) {
   const buf = readFileSync(path);
@@ -162,13 +205,7 @@ export function shiftedTracks(samples, rate) {
 }
 
 function referenceWindow(shifted, shiftMs, from, length) {
-  const offset = ((shiftMs % 10) + 10) % 10;
-  const lag = (shiftMs - offset) / 10;
-  const track = shifted[offset];
-  const n = shifted[0].length;
-  const out = new Array(length);
-  for (let i = 0; i < length; i++) out[i] = track[(((from + lag + i) % n) + n) % n];
-  return out;
+  return referenceTrackUnder(shifted, () => shiftMs, from, length);
 }
 
 function variance(values) {
@@ -176,8 +213,61 @@ function variance(values) {
   return values.reduce((a, b) => a + (b - mean) ** 2, 0) / values.length;
 }
 
+/** The reference's 10 ms RMS value for measured frame `frame` under a shift of `shiftMs`. */
+function referenceAt(shifted, shiftMs, frame) {
+  const ms = Math.round(shiftMs);
+  const offset = ((ms % 10) + 10) % 10;
+  const lag = (ms - offset) / 10;
+  const n = shifted[0].length;
+  return shifted[offset][(((frame + lag) % n) + n) % n];
+}
+
+function referenceTrackUnder(shifted, shiftOf, from, length) {
+  const out = new Array(length);
+  for (let i = 0; i < length; i++) out[i] = referenceAt(shifted, shiftOf(from + i), from + i);
+  return out;
+}
+
 /**
- * Aligns a measured 10 ms track to a looping reference window by window, as a live capture needs:
+ * Aligns a measured 10 ms track to a looping reference with one global offset plus a constant
+ * drift (the capture clock running slightly fast or slow against the file's): the reference for
+ * measured frame k is the file's RMS at `offsetMs + driftMsPerSecond * (k - start) / 100` ms.
+ * The offset is searched over the whole loop at 1 ms, then offset and drift together around it.
+ * Returns the correlation of the whole stretch under that one alignment, the gain between the
+ * tracks, the offset and the drift over the stretch.
+ */
+export function driftAlignment(measured, shifted, { start, length, maxDriftMsPerSecond = 20 }) {
+  const loopMs = shifted[0].length * 10;
+  const window = measured.slice(start, start + length);
+  const score = (offsetMs, drift) =>
+    pearson(window, referenceTrackUnder(shifted, (k) => offsetMs + (drift * (k - start)) / 100, start, length));
+  let best = { offsetMs: 0, drift: 0, r: -Infinity };
+  for (let offsetMs = 0; offsetMs < loopMs; offsetMs++) {
+    const r = score(offsetMs, 0);
+    if (r > best.r) best = { offsetMs, drift: 0, r };
+  }
+  const coarse = best.offsetMs;
+  for (let offsetMs = coarse - 20; offsetMs <= coarse + 20; offsetMs++) {
+    for (let drift = -maxDriftMsPerSecond; drift <= maxDriftMsPerSecond; drift += 0.25) {
+      const r = score(offsetMs, drift);
+      if (r > best.r) best = { offsetMs, drift, r };
+    }
+  }
+  const reference = referenceTrackUnder(shifted, (k) => best.offsetMs + (best.drift * (k - start)) / 100, start, length);
+  const sum = (values) => values.reduce((a, b) => a + b, 0);
+  return {
+    r: best.r,
+    gain: sum(window) / sum(reference),
+    offsetMs: best.offsetMs,
+    driftMsPerSecond: best.drift,
+    driftMs: (best.drift * length) / 100,
+    frames: length,
+  };
+}
+
+/**
+ * Aligns a measured 10 ms track to a looping reference window by window (the drawn-mouth bench
+ * maps a long capture onto its file with it; the level test uses one alignment, driftAlignment):
  * a real-time input path under load drops or inserts a few milliseconds now and then, which
  * shifts everything after it. The first window searches the whole loop; each later window
  * searches `maxStepMs` around the previous shift (silent windows keep it). Returns the

@@ -100,6 +100,8 @@ pub struct EvalSettings {
     pub refine: bool,
     /// Score the real-time rows only (no offline modes, no baselines).
     pub realtime_only: bool,
+    /// Score the paper's bounded offline search as well as the exact one.
+    pub paper_offline: bool,
 }
 
 impl Default for EvalSettings {
@@ -119,6 +121,7 @@ impl Default for EvalSettings {
             realtime_hangover_faces: 0,
             refine: false,
             realtime_only: false,
+            paper_offline: true,
         }
     }
 }
@@ -225,8 +228,10 @@ pub fn evaluate(
     };
     let offline_modes: &[EvalMode] = if settings.realtime_only {
         &[]
-    } else {
+    } else if settings.paper_offline {
         &[EvalMode::PaperOffline, EvalMode::ExactOffline]
+    } else {
+        &[EvalMode::ExactOffline]
     };
     for &mode in offline_modes {
         let decode = DecodeSettings {

@@ -1,0 +1,130 @@
+// The microphone as a new user meets it: the drawn mouth opens during the first word, in the
+// calibrated and the adaptive mode, and keeps working when a new AudioContext runs at another
+// sample rate (e2e/live-silence.spec.mjs: a microphone delivering digital silence).
+import { expect, test } from '@playwright/test';
+import { FIRST_WORD, FIRST_WORD_WAV, firstWordEnd } from './support/audio.mjs';
+import { launchWith } from './support/browser.mjs';
+import { record, startMicrophone, watchConsole } from './support/live.mjs';
+
+/** How much wider than closed the drawn inner lips must be to count as open (eye-corner units;
+ * the model's open vowels reach 0.15-0.3). */
+const OPEN_BY = 0.05;
+/** A level (dBFS) above which the first word has begun. */
+const ONSET_DB = -40;
+
+/** Stream time (s) of the first 10 ms level above ONSET_DB. */
+function soundOnset(levels) {
+  const k = levels.findIndex((rms) => rms > 0 && 20 * Math.log10(rms) > ONSET_DB);
+  return k < 0 ? null : k / 100;
+}
+
+/** The drawn mouth while the first word is heard: onset, the widest drawn, and when. */
+function firstWord(run) {
+  const onset = soundOnset(run.levels);
+  expect(onset, 'the fake microphone delivered no sound').not.toBeNull();
+  // Chromium starts the fake microphone's file when capture starts: the word must come near
+  // 0.3 s of the stream, or this run would not test a cold start.
+  expect(onset).toBeGreaterThan(FIRST_WORD.onset - 0.1);
+  expect(onset).toBeLessThan(FIRST_WORD.onset + 0.25);
+  const end = onset + (firstWordEnd() - FIRST_WORD.onset);
+  const during = run.drawn.filter((d) => d.streamTime >= onset && d.streamTime <= end);
+  const before = run.drawn.filter((d) => d.streamTime < onset - 0.05);
+  const widest = during.reduce((best, d) => (d.lipHeight > best.lipHeight ? d : best), { lipHeight: -Infinity });
+  return { onset, end, during, before, widest };
+}
+
+function expectOpensDuringFirstWord(run, label) {
+  const { onset, end, during, before, widest } = firstWord(run);
+  const opensAt = during.find((d) => d.lipHeight >= run.closed + OPEN_BY);
+  console.log(
+    `${label}: word ${onset.toFixed(2)}-${end.toFixed(2)} s of the stream, ${during.length} frames drawn in it; ` +
+      `closed ${run.closed.toFixed(3)}, widest drawn ${widest.lipHeight.toFixed(3)} at ${widest.streamTime?.toFixed(3)} s; ` +
+      `open from ${opensAt ? `${((opensAt.streamTime - onset) * 1000).toFixed(0)} ms after the onset` : 'never'}`,
+  );
+  expect(during.length).toBeGreaterThan(5);
+  expect(opensAt, `${label}: the drawn mouth stayed shut through "${FIRST_WORD.word}"`).toBeTruthy();
+  // Shut before the word (a few frames of the cold start's first faces may precede it).
+  for (const d of before) expect(d.lipHeight).toBeLessThan(run.closed + 0.02);
+  expect(run.errors).toEqual([]);
+  return opensAt;
+}
+
+// Chromium takes its fake microphone's file at launch: this file's tests get their own browser.
+test.use({ launchOptions: launchWith(FIRST_WORD_WAV) });
+
+test.describe('a speech file whose first word begins 0.3 s in', () => {
+  test('calibrated mode: the drawn mouth opens during the first word while calibrating', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page);
+    const run = await record(page, firstWordEnd() + 0.5);
+    const opensAt = expectOpensDuringFirstWord(run, 'calibrated');
+    // The calibration refines while the face moves: the face that opened it was still calibrating.
+    const face = run.faces.findLast((f) => f.streamTime <= opensAt.streamTime);
+    expect(face.calibration).toBeLessThan(1);
+    expect(run.texts.some((t) => /Calibrating/.test(t))).toBe(true);
+    expect(problems).toEqual([]);
+  });
+
+  test('adaptive mode (?calibrate=0): the drawn mouth opens during the first word', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page, '?calibrate=0');
+    await expect(page.locator('#calibration-result')).toHaveText('Adapting continuously.');
+    const run = await record(page, firstWordEnd() + 0.5);
+    expectOpensDuringFirstWord(run, 'adaptive');
+    // Adaptive means from the first face: nothing waits for a calibration.
+    expect(run.faces.every((f) => f.calibration === 1)).toBe(true);
+    expect(run.texts.some((t) => /Calibrating/.test(t))).toBe(false);
+    expect(problems).toEqual([]);
+  });
+
+  test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page);
+    const first = await record(page, firstWordEnd() + 0.3);
+    expectOpensDuringFirstWord(first, `first session at ${first.sampleRate} Hz`);
+    await page.getByRole('button', { name: 'Stop microphone' }).click();
+    const rate = first.sampleRate === 22050 ? 16000 : 22050;
+    await page.evaluate((sampleRate) => window.lipsync.restartAudio({ sampleRate }), rate);
+    await page.evaluate(() => window.lipsync.recordDrawn());
+    await page.getByRole('button', { name: 'Start microphone' }).click();
+    await expect(page.locator('#status')).toHaveText(new RegExp(`Listening to the microphone at ${rate} Hz`));
+    const second = await record(page, firstWordEnd() + 0.3);
+    expect(second.sampleRate).toBe(rate);
+    expectOpensDuringFirstWord(second, `second session at ${rate} Hz`);
+    // 25 decisions per second of audio, none missing.
+    const finals = second.faces.filter((f) => f.final !== false);
+    const gaps = finals.slice(1).filter((f, i) => f.index !== finals[i].index + 1);
+    expect(gaps).toEqual([]);
+    const seconds = finals.at(-1).streamTime - finals[0].streamTime;
+    expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
+    expect(problems).toEqual([]);
+  });
+});
+
+test('the live track draws each face at the centre of its 40 ms, interpolates, extrapolates a bounded time', async ({ page }) => {
+  await page.goto('/');
+  const got = await page.evaluate(async () => {
+    const { LiveTrack, StreamClock } = await import('/live-track.js');
+    // A shape whose lip height (y66 - y62, entries 37 and 29) is `v`.
+    const face = (index, v) => ({ index, shape: Float32Array.from({ length: 54 }, (_, i) => (i === 37 ? v : 0)) });
+    const lip = (s) => (s ? s[37] - s[29] : null);
+    const track = new LiveTrack({ horizon: 0.02 });
+    const out = { empty: lip(track.shapeAt(0)) };
+    track.push(face(0, 0));
+    track.push(face(1, 1));
+    out.at = [0, 0.02, 0.04, 0.06, 0.07, 0.2].map((t) => lip(track.shapeAt(t)));
+    track.push(face(2, 3));
+    track.push(face(2, 2)); // a refined estimate of the same face replaces the first
+    out.refined = lip(track.shapeAt(0.1));
+    const clock = new StreamClock();
+    clock.observe(1.0, 1000);
+    clock.observe(1.05, 1060); // delivered 10 ms late: the earlier message gives the mapping
+    out.clock = clock.at(1100);
+    return out;
+  });
+  expect(got.empty).toBeNull();
+  const expected = [0, 0, 0.5, 1, 1.25, 1.5];
+  got.at.forEach((v, i) => expect(v).toBeCloseTo(expected[i], 5));
+  expect(got.refined).toBeCloseTo(2, 5);
+  expect(got.clock).toBeCloseTo(1.1, 9);
+});
