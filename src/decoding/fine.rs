@@ -61,6 +61,8 @@ pub(crate) struct FineGrid {
     last: FaceFrame,
     previous: FaceFeatures,
     heard_voice: bool,
+    /// A decision has been made since the start: provisional faces start from one.
+    started: bool,
     inputs: ProvisionalInputs,
 }
 
@@ -83,6 +85,7 @@ impl FineGrid {
             last,
             previous: [0.0; FEATURE_DIMS],
             heard_voice: false,
+            started: false,
             inputs: ProvisionalInputs {
                 frames_heard: 0,
                 previous: [0.0; FEATURE_DIMS],
@@ -104,6 +107,7 @@ impl FineGrid {
         self.last = *face;
         self.previous = *features;
         self.heard_voice |= face.source != Source::Silence;
+        self.started = true;
         self.partial_sum = [0.0; FEATURE_DIMS];
         self.partial_frames = 0;
         self.partial_voiced = false;
@@ -141,6 +145,12 @@ impl FineGrid {
             shape,
             ..self.last
         }
+    }
+
+    /// Whether a decision has been made: before the first one there is no face to start from,
+    /// and no provisional face is shown.
+    pub(crate) fn started(&self) -> bool {
+        self.started
     }
 
     /// The inputs of the last provisional face.

@@ -332,7 +332,7 @@ impl RealtimeDecoder {
             return Some((face, FaceKind::Decision));
         }
         let fine = self.fine.as_mut()?;
-        if frame.preview != self.previews {
+        if frame.preview != self.previews || !fine.started() {
             return None;
         }
         let face = fine.heard(frame, frame.voiced && !frame.muted, self.next_index);
