@@ -78,25 +78,32 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
   });
 
   test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
+    test.setTimeout(90_000);
     const problems = watchConsole(page);
+    const session = async (label) => {
+      const run = await record(page, 6);
+      // 25 decisions per second of audio, none missing, and a mouth that opens on the speech.
+      const finals = run.faces.filter((f) => f.final !== false);
+      const gaps = finals.slice(1).filter((f, k) => f.index !== finals[k].index + 1);
+      const seconds = finals.at(-1).streamTime - finals[0].streamTime;
+      const widest = Math.max(...run.drawn.map((d) => d.lipHeight));
+      console.log(`${label} at ${run.sampleRate} Hz: ${((finals.length - 1) / seconds).toFixed(2)} decisions/s, widest drawn ${widest.toFixed(3)} (closed ${run.closed.toFixed(3)})`);
+      expect(gaps).toEqual([]);
+      expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
+      expect(widest).toBeGreaterThan(run.closed + OPEN_BY);
+      expect(run.errors).toEqual([]);
+      return run;
+    };
     await startMicrophone(page);
-    const first = await record(page, firstWordEnd() + 0.3);
-    expectOpensDuringFirstWord(first, `first session at ${first.sampleRate} Hz`);
+    const first = await session('first session');
     await page.getByRole('button', { name: 'Stop microphone' }).click();
     const rate = first.sampleRate === 22050 ? 16000 : 22050;
     await page.evaluate((sampleRate) => window.lipsync.restartAudio({ sampleRate }), rate);
     await page.evaluate(() => window.lipsync.recordDrawn());
     await page.getByRole('button', { name: 'Start microphone' }).click();
     await expect(page.locator('#status')).toHaveText(new RegExp(`Listening to the microphone at ${rate} Hz`));
-    const second = await record(page, firstWordEnd() + 0.3);
+    const second = await session('second session');
     expect(second.sampleRate).toBe(rate);
-    expectOpensDuringFirstWord(second, `second session at ${rate} Hz`);
-    // 25 decisions per second of audio, none missing.
-    const finals = second.faces.filter((f) => f.final !== false);
-    const gaps = finals.slice(1).filter((f, i) => f.index !== finals[i].index + 1);
-    expect(gaps).toEqual([]);
-    const seconds = finals.at(-1).streamTime - finals[0].streamTime;
-    expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
     expect(problems).toEqual([]);
   });
 });

@@ -239,6 +239,7 @@ async function toggleMic() {
     mic = { stream, source };
     track.reset();
     resetLive();
+    debug.liveFaces = [];
     shapeOverride = null;
     debug.state = 'mic';
     calibrationSkipped = false;
