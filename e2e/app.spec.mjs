@@ -51,7 +51,7 @@ test('the page and the model load without console errors', async ({ page }) => {
   expect(problems).toEqual([]);
 });
 
-test('microphone: calibration, 25 faces per second, closed mouth in silence, open in speech', async ({ page }) => {
+test('microphone: calibration, 25 decisions per second and faces between, closed mouth in silence, open in speech', async ({ page }) => {
   test.setTimeout(90_000);
   const problems = watchConsole(page);
   await openPage(page);
@@ -78,7 +78,10 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
     stats: window.lipsync.stats,
     errors: window.lipsync.errors,
   }));
-  const faces = run.faces.slice(start.faces);
+  // The 40 ms decisions (the 25 fps track); between two, provisional faces on the 10 ms grid.
+  const all = run.faces.slice(start.faces);
+  const faces = all.filter((f) => f.final !== false);
+  const provisional = all.length - faces.length;
   // Faces arrive in render-quantum bursts: the rate is taken between the first and last arrival.
   const seconds = (faces.at(-1).at - faces[0].at) / 1000;
   const rate = (faces.length - 1) / seconds;
@@ -101,7 +104,7 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   }
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
   console.log(
-    `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
+    `mic: ${rate.toFixed(2)} decisions/s and ${provisional} provisional faces over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
       `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.sessionMs.toFixed(3)} ms ` +
       `per frame over the session (${run.stats.clock}, of which ${run.stats.postMs.toFixed(3)} ms posting messages)`,
   );
@@ -109,6 +112,9 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
   console.log(`mic: index gaps ${JSON.stringify(gaps.slice(0, 10))}; audio clock ${audioSeconds.toFixed(2)} s for ${faces.length} faces`);
   expect(gaps).toEqual([]);
+  // Three provisional faces (after 10, 20 and 30 ms of the face being built) per decision.
+  expect(provisional).toBeGreaterThan(2.9 * faces.length);
+  expect(provisional).toBeLessThan(3.1 * faces.length);
   expect(run.errors).toEqual([]);
   expect(problems).toEqual([]);
   // 25 +- 1 per second of the audio clock. The wall clock sees fewer when the render thread
@@ -161,7 +167,6 @@ test('microphone: skipping calibration switches to adaptive means at once', asyn
     .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 20_000 })
     .toBeGreaterThan(4);
   // The skip started a new stream: the page's faces and levels are that stream's.
-  const cpuAfter = audioThreads.map(threadCpuNs);
   const run = await page.evaluate(() => ({
     faces: window.lipsync.liveFaces,
     levels: window.lipsync.levels(),

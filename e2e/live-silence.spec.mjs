@@ -18,12 +18,15 @@ test.describe('a microphone that delivers digital silence', () => {
       // Chromium's fake capture turns a file of zeros into +-1 LSB of 16 bits (-96 dBFS).
       expect(Math.max(...run.levels)).toBeLessThan(10 ** (-90 / 20));
       expect(run.faces.length).toBeGreaterThan(60);
-      // Closed: no wider than the model's closed mouth (pressed lips read as a little less).
+      // Closed: every face is the decoder's silence, within 0.02 eye-corner units of the model's
+      // closed mouth (the live path's silence face reads 0.022 against the offline 0.005; an open
+      // vowel reaches 0.15-0.3).
       const heights = run.faces.map((f) => f.lipHeight);
       console.log(`${mode}: ${run.faces.length} faces, lip height ${Math.min(...heights).toFixed(4)}..${Math.max(...heights).toFixed(4)}, closed ${run.closed.toFixed(4)}`);
-      for (const f of run.faces) expect(f.lipHeight).toBeLessThan(run.closed + 0.01);
+      expect(run.faces.filter((f) => f.source !== 'silence')).toEqual([]);
+      for (const f of run.faces) expect(f.lipHeight).toBeLessThan(run.closed + 0.02);
       expect(run.drawn.length).toBeGreaterThan(30);
-      for (const d of run.drawn) expect(d.lipHeight).toBeLessThan(run.closed + 0.01);
+      for (const d of run.drawn) expect(d.lipHeight).toBeLessThan(run.closed + 0.02);
       expect(run.errors).toEqual([]);
       expect(problems).toEqual([]);
       await expect(page.locator('#status')).toHaveText(/Listening/);
