@@ -142,20 +142,13 @@ export function onsets(trace, bursts) {
 
 /**
  * Stream time -> file time from the page's 10 ms levels aligned to the looping input file
- * (`piecewiseAlignment` windows: level k + shift ms is file time). Returns a function of stream
- * seconds giving file seconds (modulo the loop), or NaN where no window aligned.
+ * (`driftAlignment`: one offset plus a constant drift of the capture clock; level k + shift ms is
+ * file time). Returns a function of stream seconds giving file seconds, modulo the loop.
  */
-export function fileClock(alignment, loopSeconds) {
-  const windows = alignment.windows.filter((w) => w.shiftMs !== null);
+export function fileClock(alignment, start, loopSeconds) {
   return (t) => {
-    const k = t * 100;
-    let w = null;
-    for (const candidate of windows) {
-      if (candidate.from <= k) w = candidate;
-      else break;
-    }
-    if (!w) return NaN;
-    const f = t + w.shiftMs / 1000;
+    const shiftMs = alignment.offsetMs + (alignment.driftMsPerSecond * (t * 100 - start)) / 100;
+    const f = t + shiftMs / 1000;
     return ((f % loopSeconds) + loopSeconds) % loopSeconds;
   };
 }
