@@ -19,7 +19,7 @@ const PARAMS = new URLSearchParams(location.search);
  */
 const CALIBRATE_SECONDS = numberParam('calibrate', 3, 0, 30);
 /** How far (s) the drawn mouth may run ahead of the newest face along its motion (`?ahead=`). */
-const DRAW_AHEAD_SECONDS = numberParam('ahead', 0.02, 0, 0.1);
+const DRAW_AHEAD_SECONDS = numberParam('ahead', 0.01, 0, 0.1);
 /** Optional AudioContext sample rate (`?sampleRate=`); default: the output device's. */
 const SAMPLE_RATE = numberParam('sampleRate', null, 8000, 192000);
 const MODEL_URL = new URL('/models/default.lsm', import.meta.url);

@@ -55,7 +55,7 @@ export class StreamClock {
 
 export class LiveTrack {
   /** `horizon`: seconds the drawn mouth may run ahead of the newest face along its motion. */
-  constructor({ horizon = 0.02 } = {}) {
+  constructor({ horizon = 0.01 } = {}) {
     this.horizon = horizon;
     this.times = new Float64Array(CAPACITY);
     this.shapes = Array.from({ length: CAPACITY }, () => new Float32Array(SHAPE_LENGTH));
