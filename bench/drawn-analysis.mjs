@@ -142,13 +142,21 @@ export function onsets(trace, bursts) {
 
 /**
  * Stream time -> file time from the page's 10 ms levels aligned to the looping input file
- * (`driftAlignment`: one offset plus a constant drift of the capture clock; level k + shift ms is
- * file time). Returns a function of stream seconds giving file seconds, modulo the loop.
+ * window by window (`piecewiseAlignment`: level k + shift ms is file time; the fake microphone
+ * drops or repeats a few ms under load, so one offset and drift would not do). Returns a function
+ * of stream seconds giving file seconds (modulo the loop), or NaN before the first aligned window.
  */
-export function fileClock(alignment, start, loopSeconds) {
+export function fileClock(alignment, loopSeconds) {
+  const windows = alignment.windows.filter((w) => w.shiftMs !== null);
   return (t) => {
-    const shiftMs = alignment.offsetMs + (alignment.driftMsPerSecond * (t * 100 - start)) / 100;
-    const f = t + shiftMs / 1000;
+    const k = t * 100;
+    let w = null;
+    for (const candidate of windows) {
+      if (candidate.from <= k) w = candidate;
+      else break;
+    }
+    if (!w) return NaN;
+    const f = t + w.shiftMs / 1000;
     return ((f % loopSeconds) + loopSeconds) % loopSeconds;
   };
 }

@@ -16,7 +16,7 @@ import { copyFileSync, existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { basename, join } from 'node:path';
 import { startAppServer } from './serve.mjs';
-import { driftAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
+import { piecewiseAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
 import { AUDIO_THREAD, processesWith, threadCpuNs, threadsBelow } from '../e2e/support/threads.mjs';
 import {
   bestLag, drawnOnClocks, fileClock, interpolator, median, onsets, quantile, streamOrigin,
@@ -252,8 +252,8 @@ function alignToFile(levels, wav) {
   const { rate, samples } = readWav(wav);
   const shifted = shiftedTracks(samples, rate);
   const start = 20;
-  const alignment = driftAlignment(levels, shifted, { start, length: levels.length - start - 1 });
-  return { toFile: fileClock(alignment, start, samples.length / rate), r: alignment.r, driftMs: alignment.driftMs, loopSeconds: samples.length / rate };
+  const alignment = piecewiseAlignment(levels, shifted, { start, length: levels.length - start - 1 });
+  return { toFile: fileClock(alignment, samples.length / rate), r: alignment.r, driftMs: alignment.driftMs, loopSeconds: samples.length / rate };
 }
 
 function sumCpu(threads) {
