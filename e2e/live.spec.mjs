@@ -135,3 +135,12 @@ test('the live track draws each face at the centre of its 40 ms, interpolates, e
   expect(got.refined).toBeCloseTo(2, 5);
   expect(got.clock).toBeCloseTo(1.1, 9);
 });
+
+test('a URL parameter the page cannot use is named, and the defaults are used', async ({ page }) => {
+  await page.goto('/?ahead=fast&calibrate=-1');
+  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected a number from 0 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  // The default calibration (3 s) is in use.
+  await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
+});

@@ -12,6 +12,8 @@ import { drawTrackPlot } from './plot.js';
 
 const HISTORY_FRAMES = 400; // 4 s of 10 ms levels under the meter
 const PARAMS = new URLSearchParams(location.search);
+/** URL parameters that were not understood: shown once the page is up, their defaults used. */
+const paramErrors = [];
 /**
  * Seconds of speech the microphone calibrates on (the paper calibrates the means on a few
  * seconds of the speaker's voice; the face moves meanwhile). `?calibrate=0` adapts continuously
@@ -30,8 +32,9 @@ const MIC_CONSTRAINTS = {
 function numberParam(name, fallback, min, max) {
   if (!PARAMS.has(name)) return fallback;
   const value = Number(PARAMS.get(name));
-  if (!Number.isFinite(value) || value < min || value > max) {
-    throw new RangeError(`URL parameter ${name}=${PARAMS.get(name)}: expected a number from ${min} to ${max}`);
+  if (PARAMS.get(name).trim() === '' || !Number.isFinite(value) || value < min || value > max) {
+    paramErrors.push(`URL parameter ${name}=${PARAMS.get(name)} ignored: expected a number from ${min} to ${max}`);
+    return fallback;
   }
   return value;
 }
@@ -539,6 +542,8 @@ async function main() {
   }
   debug.state = 'idle';
   setStatus(synthesizer ? 'Ready. Start the microphone or drop an audio file.' : 'Ready (level meter only). Start the microphone.');
+  // After "Ready": the page works with the defaults, and says what it did not take.
+  if (paramErrors.length) reportError(`${paramErrors.join('; ')}.`);
 }
 
 main();
