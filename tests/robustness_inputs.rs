@@ -6,7 +6,6 @@
 mod robustness_support;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lipsync_hmm::audio::{decode_bytes, decode_file, AudioError};
@@ -18,46 +17,6 @@ use lipsync_hmm::features::FeatureError;
 use lipsync_hmm::model::{from_bytes, ModelError, FORMAT_VERSION};
 use lipsync_hmm::smoothing::SmoothingSettings;
 use robustness_support::*;
-
-/// What one run of the command line did.
-struct CliRun {
-    ok: bool,
-    stdout: String,
-    stderr: String,
-}
-
-/// Runs `lipsync` with a deadline, so a hang fails the test instead of stalling it.
-fn lipsync(args: &[&str], deadline: Duration) -> CliRun {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lipsync"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start lipsync");
-    let started = Instant::now();
-    loop {
-        if child.try_wait().expect("poll lipsync").is_some() {
-            break;
-        }
-        if started.elapsed() > deadline {
-            let _ = child.kill();
-            panic!("lipsync {args:?} still running after {deadline:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let out = child.wait_with_output().expect("collect lipsync output");
-    let run = CliRun {
-        ok: out.status.success(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
-    assert!(
-        !run.stderr.contains("panicked"),
-        "lipsync {args:?} panicked: {}",
-        run.stderr
-    );
-    run
-}
 
 /// A directory holding the small model, for command-line runs.
 fn model_dir() -> TempDir {

@@ -3,8 +3,8 @@
 // meter, the lip-height plot and the status lines. All engine access goes through lipsync.js.
 
 import {
-  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, loadModel,
-  OfflineSynthesizer, SHAPE_LENGTH,
+  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, FALLBACK_SAMPLE_RATE,
+  isWav, loadModel, OfflineSynthesizer, SampleRateError, SHAPE_LENGTH,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
@@ -17,6 +17,8 @@ const MODEL_URL = new URL('/models/default.lsm', import.meta.url);
 const MIC_CONSTRAINTS = {
   audio: { echoCancellation: false, noiseSuppression: false, autoGainControl: false, channelCount: 1 },
 };
+/** `?test-hooks` in the address enables the engines' failure hooks (docs/robustness.md). */
+const TEST_HOOKS = new URLSearchParams(location.search).has('test-hooks');
 
 const $ = (id) => document.getElementById(id);
 const el = {
@@ -24,6 +26,7 @@ const el = {
   calResult: $('calibration-result'), latency: $('latency'), file: $('file-input'), drop: $('drop-zone'),
   mode: $('mode-select'), synthProgress: $('synth-progress'), play: $('play-button'), seek: $('seek'),
   position: $('position'), exportJson: $('export-json'), exportCsv: $('export-csv'), face: $('stage'),
+  cancel: $('cancel-synth'),
   history: $('level-history'), plot: $('plot'), status: $('status'), modelStatus: $('model-status'),
 };
 const faceCtx = el.face.getContext('2d');
@@ -44,7 +47,13 @@ let mic = null;
 const live = { prev: null, cur: null, arrivedAt: 0 };
 /** The synthesised file: result, playback state. */
 let file = null;
+/** The synthesis under way: {controller, generation}; a newer file or mode supersedes it. */
+let job = null;
+let jobGeneration = 0;
 let calibrationSkipped = false;
+/** The last face drawn without an error: drawn again while a newer one cannot be. */
+const lastGoodShape = Float32Array.from(NEUTRAL_SHAPE);
+const reportedOnce = new Set();
 
 /** Read-only view of the page state for tests and debugging. */
 const debug = {
@@ -61,6 +70,10 @@ const debug = {
   calibration: 0,
   file: null,
   frames: 0,
+  /** Messages of worklet failures the page recovered from. */
+  restarts: [],
+  /** Set when the audio device's rate had to be replaced: {deviceRate, contextRate, message}. */
+  resampled: null,
   /** Shows `next` (54 numbers, see face.js) until a microphone or file starts. */
   setShape(next) {
     if (!next || next.length !== SHAPE_LENGTH) throw new RangeError(`a shape has ${SHAPE_LENGTH} numbers`);
@@ -69,6 +82,14 @@ const debug = {
   /** The shape drawn last. */
   shownShape: () => Array.from(shape),
 };
+if (TEST_HOOKS) {
+  /** Makes the live engine panic in its next quantum. */
+  debug.panicWorklet = () => lipSync?.testPanic();
+  /** Makes the live engine clamp one oversized input block, as an overflow would. */
+  debug.overflowWorklet = () => lipSync?.testOverflow();
+  /** Makes the synthesis worker die in its next job. */
+  debug.crashWorker = () => synthesizer?.testCrash();
+}
 window.lipsync = debug;
 
 function setStatus(text, kind = 'info') {
@@ -81,29 +102,69 @@ function reportError(message) {
   setStatus(message, 'error');
 }
 
-async function ensureGraph() {
-  if (!context) {
-    context = new AudioContext({ latencyHint: 'interactive' });
-    graphReady = (async () => {
-      try {
-        lipSync = await createLipSync(context, { model: modelBytes, wasmModule, calibrateSeconds: 0 });
-      } catch (err) {
-        // A model the worklet refuses: keep the meter running without it.
-        if (!modelBytes) throw err;
-        showModelError(err.message);
-        modelBytes = null;
-        lipSync = await createLipSync(context, { model: null, wasmModule });
-      }
-      lipSync.onlevels = (first, levels, count) => track.push(first, levels, count);
-      lipSync.onface = onLiveFace;
-      lipSync.onstats = onStats;
-      lipSync.onerror = reportError;
-      lipSync.connect(context.destination);
-      debug.sampleRate = context.sampleRate;
-    })();
+/** Reports a message the first time only (errors that would repeat every animation frame). */
+function reportErrorOnce(message) {
+  if (reportedOnce.has(message)) return;
+  reportedOnce.add(message);
+  reportError(message);
+}
+
+async function startLipSync(ctx, model) {
+  return createLipSync(ctx, { model, wasmModule, calibrateSeconds: 0, testHooks: TEST_HOOKS });
+}
+
+/** The AudioContext and the live engine; a device rate the engine does not take is resampled. */
+async function buildGraph() {
+  context = new AudioContext({ latencyHint: 'interactive' });
+  try {
+    lipSync = await startLipSync(context, modelBytes);
+  } catch (err) {
+    if (err instanceof SampleRateError) {
+      // The browser resamples the device's audio into a context created at a rate we take.
+      const deviceRate = context.sampleRate;
+      await context.close();
+      context = new AudioContext({ latencyHint: 'interactive', sampleRate: FALLBACK_SAMPLE_RATE });
+      debug.resampled = {
+        deviceRate, contextRate: context.sampleRate,
+        message: `The audio device runs at ${deviceRate} Hz, outside the ${err.min}-${err.max} Hz the engine takes: its audio is resampled to ${context.sampleRate} Hz.`,
+      };
+    } else if (!modelBytes) {
+      throw err;
+    } else {
+      // A model the worklet refuses: keep the meter running without it.
+      showModelError(err.message);
+      modelBytes = null;
+    }
+    try {
+      lipSync = await startLipSync(context, modelBytes);
+    } catch (again) {
+      if (!(again instanceof SampleRateError)) throw again;
+      // Even the resampled context is refused: the meter runs, the model stays for files.
+      reportError(`Live lip sync is off: ${again.message}. Files can still be synthesised.`);
+      lipSync = await startLipSync(context, null);
+    }
   }
+  lipSync.onlevels = (first, levels, count) => track.push(first, levels, count);
+  lipSync.onface = onLiveFace;
+  lipSync.onstats = onStats;
+  lipSync.onrestart = onEngineRestart;
+  lipSync.onerror = reportError;
+  lipSync.connect(context.destination);
+  debug.sampleRate = context.sampleRate;
+}
+
+async function ensureGraph() {
+  if (!context) graphReady = buildGraph();
   await graphReady;
   if (context.state === 'suspended') await context.resume();
+}
+
+/** The worklet failed and lipsync.js replaced it: say so once, start the stream over. */
+function onEngineRestart({ message }) {
+  debug.restarts.push(message);
+  live.prev = live.cur = null;
+  track.reset();
+  setStatus(`The audio engine failed and was restarted; it keeps listening. (${message})`, 'warning');
 }
 
 function onLiveFace(face) {
@@ -127,8 +188,10 @@ function showCalibration(progress) {
 
 function onStats(stats) {
   debug.stats = { ...stats };
+  // Overflows (input clamped, faces dropped) are 0 in normal use; when not, they must show.
+  const dropped = stats.dropped > 0 ? ` Dropped: ${stats.dropped} (input clamped or faces lost).` : '';
   el.latency.textContent =
-    `Worklet cost: ${stats.meanMs.toFixed(3)} ms per 40 ms frame (p99 ${stats.p99Ms.toFixed(2)} ms).`;
+    `Worklet cost: ${stats.meanMs.toFixed(3)} ms per 40 ms frame (p99 ${stats.p99Ms.toFixed(2)} ms).${dropped}`;
 }
 
 async function toggleMic() {
@@ -157,7 +220,8 @@ async function toggleMic() {
     el.mic.setAttribute('aria-pressed', 'true');
     el.mic.textContent = 'Stop microphone';
     showCalibration(lipSync.hasModel ? 0 : 1);
-    setStatus(`Listening to the microphone at ${context.sampleRate} Hz.${lipSync.hasModel ? ' Speak for about 3 s to calibrate.' : ' No model: level meter only.'}`);
+    const resampled = debug.resampled ? ` ${debug.resampled.message}` : '';
+    setStatus(`Listening to the microphone at ${context.sampleRate} Hz.${lipSync.hasModel ? ' Speak for about 3 s to calibrate.' : ' No model: level meter only.'}${resampled}`);
   } catch (err) {
     const messages = {
       NotAllowedError: 'Microphone permission was denied. Allow it in the browser to use the microphone.',
@@ -191,58 +255,111 @@ function skipCalibration() {
 
 // ---- File mode ----
 
+/** Starts a synthesis job, cancelling the one under way: only the newest job may show its result. */
+function beginJob() {
+  job?.controller.abort();
+  const current = { controller: new AbortController(), generation: ++jobGeneration };
+  job = current;
+  el.cancel.disabled = false;
+  return current;
+}
+
+function endJob(current) {
+  if (job !== current) return;
+  job = null;
+  el.cancel.disabled = true;
+}
+
+const isCurrent = (current) => job === current;
+
 async function openFile(picked) {
   if (!picked) return;
   if (!synthesizer) {
     reportError('No usable model: files cannot be synthesised.');
     return;
   }
+  const current = beginJob();
   try {
     const bytes = await picked.arrayBuffer();
+    if (!isCurrent(current)) return;
     stopMic();
     stopFile();
     await ensureGraph();
+    if (!isCurrent(current)) return;
     debug.state = 'synth';
+    setStatus(`Decoding ${picked.name}…`);
     let playback;
     try {
       playback = (await decodeToMono(bytes, context)).buffer;
     } catch (err) {
-      throw new Error(`${picked.name} is ${err.message}`);
+      if (!isWav(bytes)) throw new Error(`${picked.name} is ${err.message}`);
+      // Some WAV encodings (64-bit float) only the Rust decoder reads.
+      try {
+        playback = await synthesizer.decodeWav(bytes, context, { signal: current.controller.signal });
+      } catch (rust) {
+        if (rust.name === 'AbortError') throw rust;
+        throw new Error(`${picked.name} is ${err.message}; the Rust WAV decoder: ${rust.message}`);
+      }
     }
-    file = { name: picked.name, bytes, buffer: playback, result: null, offset: 0, source: null, startedAt: 0, plot: null };
-    await synthesizeCurrent();
+    if (!isCurrent(current)) return;
+    const next = { name: picked.name, bytes, buffer: playback, result: null, offset: 0, source: null, startedAt: 0, plot: null };
+    await synthesize(next, current);
+    if (!isCurrent(current)) return;
+    file = next;
+    showSynthesised();
     play();
   } catch (err) {
+    // A newer file or a cancel took over; that one reports for itself.
+    if (!isCurrent(current) && err.name !== 'AbortError') return;
     debug.state = 'idle';
-    reportError(`Could not open ${picked.name}: ${err.message}`);
+    if (err.name === 'AbortError') setStatus(`Cancelled ${picked.name}.`);
+    else reportError(`Could not open ${picked.name}: ${err.message}`);
+  } finally {
+    endJob(current);
   }
 }
 
-async function synthesizeCurrent() {
+/** Synthesises `target` with the selected algorithm; the result lands only if `current` is still the newest job. */
+async function synthesize(target, current) {
   const mode = el.mode.value;
-  setStatus(`Synthesising ${file.name} (${mode})…`);
+  setStatus(`Synthesising ${target.name} (${mode})…`);
   el.synthProgress.value = 0;
-  const result = await synthesizer.synthesizeFile(file.bytes, {
+  const result = await synthesizer.synthesizeFile(target.bytes, {
     mode,
     smooth: true,
     audioContext: context,
-    onprogress: (f) => { el.synthProgress.value = f; },
+    audioBuffer: target.buffer,
+    signal: current.controller.signal,
+    onprogress: (f) => { if (isCurrent(current)) el.synthProgress.value = f; },
   });
+  if (!isCurrent(current)) return;
   el.synthProgress.value = 1;
-  file.result = result;
-  file.mode = mode;
-  file.plot = null;
+  target.result = result;
+  target.mode = mode;
+  target.plot = null;
+}
+
+/** Shows the current file's synthesis: controls, summary, which decoder ran. */
+function showSynthesised() {
+  const { result, mode } = file;
   const speed = file.buffer.duration / (result.ms / 1000);
   debug.file = {
-    name: file.name, mode, decoder: result.decoder, faces: result.faces.length, ms: result.ms,
-    duration: file.buffer.duration, speed, csv: result.csv,
+    name: file.name, mode, decoder: result.decoder, wavError: result.wavError ?? null, faces: result.faces.length,
+    ms: result.ms, duration: file.buffer.duration, speed, csv: result.csv,
   };
   el.play.disabled = false;
   el.seek.disabled = false;
   el.seek.max = String(file.buffer.duration);
   el.exportJson.disabled = false;
   el.exportCsv.disabled = false;
-  setStatus(`Synthesised ${file.name}: ${result.faces.length} faces in ${result.ms.toFixed(0)} ms (${speed.toFixed(0)}x real time).`);
+  const decoder = result.decoder === 'browser'
+    ? result.wavError ? ` Decoded by the browser: the Rust WAV decoder declined it (${result.wavError}).` : ' Decoded by the browser.'
+    : ' Decoded by the Rust WAV decoder.';
+  setStatus(`Synthesised ${file.name}: ${result.faces.length} faces in ${result.ms.toFixed(0)} ms (${speed.toFixed(0)}x real time).${decoder}`);
+}
+
+function cancelSynthesis() {
+  job?.controller.abort();
 }
 
 function filePosition() {
@@ -362,11 +479,33 @@ function currentShape(now) {
   return synthesizer?.silenceShape ?? NEUTRAL_SHAPE;
 }
 
+/** Throws unless `next` is a drawable face: 54 finite numbers. */
+function checkShape(next) {
+  if (!next || next.length !== SHAPE_LENGTH) throw new RangeError(`a face has ${SHAPE_LENGTH} numbers, got ${next?.length}`);
+  for (let i = 0; i < SHAPE_LENGTH; i++) {
+    if (!Number.isFinite(next[i])) throw new RangeError(`coordinate ${i} of the face is ${next[i]}`);
+  }
+}
+
+/** Draws the current face, or the last good one when it cannot be drawn (reported once). */
+function drawCurrentFace(now) {
+  try {
+    const next = currentShape(now);
+    checkShape(next);
+    drawFace(faceCtx, next, eyes);
+    lastGoodShape.set(next);
+    shape = next;
+  } catch (err) {
+    reportErrorOnce(`Drawing failed: ${err.message}; showing the last good face.`);
+    shape = lastGoodShape;
+    drawFace(faceCtx, lastGoodShape, eyes);
+  }
+}
+
 function frame(now) {
   try {
     eyes.update(now);
-    shape = currentShape(now);
-    drawFace(faceCtx, shape, eyes);
+    drawCurrentFace(now);
     meterView.update(toDb(track.latest()), now);
     drawHistory(el.history, track.recent(HISTORY_FRAMES));
     if (file?.result) {
@@ -377,7 +516,7 @@ function frame(now) {
     }
     debug.frames++;
   } catch (err) {
-    reportError(`Drawing failed: ${err.message}`);
+    reportErrorOnce(`Drawing failed: ${err.message}`);
   }
   requestAnimationFrame(frame);
 }
@@ -395,15 +534,23 @@ function wireControls() {
   el.seek.addEventListener('input', () => seek(Number(el.seek.value)));
   el.exportJson.addEventListener('click', exportJson);
   el.exportCsv.addEventListener('click', exportCsv);
+  el.cancel.addEventListener('click', cancelSynthesis);
   el.mode.addEventListener('change', async () => {
     if (!file) return;
+    const target = file;
+    const current = beginJob();
     try {
-      const playing = file.source !== null;
+      const playing = target.source !== null;
       pause();
-      await synthesizeCurrent();
+      await synthesize(target, current);
+      if (!isCurrent(current) || file !== target) return;
+      showSynthesised();
       if (playing) play();
     } catch (err) {
-      reportError(`Could not synthesise ${file.name}: ${err.message}`);
+      if (err.name === 'AbortError') setStatus(`Cancelled the new synthesis of ${target.name}.`);
+      else if (isCurrent(current)) reportError(`Could not synthesise ${target.name}: ${err.message}`);
+    } finally {
+      endJob(current);
     }
   });
   for (const type of ['dragenter', 'dragover']) {
@@ -436,7 +583,7 @@ async function main() {
   try {
     setStatus('Loading the model…');
     modelBytes = await loadModel(MODEL_URL);
-    synthesizer = await OfflineSynthesizer.create(modelBytes);
+    synthesizer = await OfflineSynthesizer.create(modelBytes, undefined, { testHooks: TEST_HOOKS });
     el.file.disabled = false;
   } catch (err) {
     modelBytes = null;

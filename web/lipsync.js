@@ -76,24 +76,90 @@ export function facesFromTrack(flat, stride = HEADER + SHAPE_LENGTH) {
   return faces;
 }
 
+/** The rate `createLipSync` callers can recreate their AudioContext at after a SampleRateError. */
+export const FALLBACK_SAMPLE_RATE = 48000;
+/** Longest file offline synthesis takes (the Rust WAV decoder refuses longer ones too). */
+export const MAX_FILE_SECONDS = 4 * 3600;
+/** A failed worklet is replaced at most this often within RESTART_WINDOW_MS, then given up. */
+const MAX_RESTARTS = 3;
+const RESTART_WINDOW_MS = 60_000;
+
+/** The AudioContext runs at a rate the engine does not take; the model itself is fine. */
+export class SampleRateError extends Error {
+  constructor({ sampleRate, min, max }) {
+    super(`the audio runs at ${sampleRate} Hz, outside the ${min}-${max} Hz the engine takes`);
+    this.name = 'SampleRateError';
+    this.sampleRate = sampleRate;
+    this.min = min;
+    this.max = max;
+  }
+}
+
+/** Creates one 'lipsync-processor' node and waits for its 'ready' message. */
+async function spawnProcessor(audioContext, processorOptions) {
+  const node = new AudioWorkletNode(audioContext, 'lipsync-processor', {
+    numberOfInputs: 1,
+    numberOfOutputs: 1,
+    outputChannelCount: [1],
+    channelCount: 1,
+    channelCountMode: 'explicit',
+    channelInterpretation: 'speakers',
+    processorOptions: { ...processorOptions, model: processorOptions.model?.slice() ?? null },
+  });
+  const info = await new Promise((resolve, reject) => {
+    let modelError = null;
+    node.port.onmessage = ({ data }) => {
+      if (data.type === 'model-error') modelError = data.message;
+      else if (data.type === 'ready') {
+        if (data.rateError && processorOptions.model) reject(new SampleRateError(data.rateError));
+        else if (modelError) reject(new Error(`the model cannot be used: ${modelError}`));
+        else resolve(data);
+      } else if (data.type === 'error') reject(new Error(`audio worklet (${data.where}): ${data.message}`));
+    };
+    node.onprocessorerror = () => reject(new Error('audio worklet stopped with an uncaught error'));
+  });
+  return { node, info };
+}
+
 /**
  * Live lip sync: an AudioNode-like wrapper of the 'lipsync-processor' AudioWorkletNode. Connect
  * a source to `node.input` (or call `source.connect(lipSync.input)`), set `onface`.
+ *
+ * `input` and the output are GainNodes that outlive the worklet node: when the worklet fails
+ * (an exception or a Rust panic), a new node with a new engine takes its place between them,
+ * so connected sources and destinations keep working; `onrestart` says so.
  */
 export class LipSyncNode {
-  constructor(node, info) {
-    this.node = node;
-    this.info = info;
+  constructor(audioContext, spawn, first, engine) {
+    this.context = audioContext;
+    this.spawn = spawn;
+    this.engine = { ...engine };
+    this.inputNode = new GainNode(audioContext);
+    this.outputNode = new GainNode(audioContext);
     this.epoch = 0;
+    this.restarts = [];
+    this.recovering = false;
+    this.failed = false;
     /** Called with each face: {index, time, contextTime, lipHeight, ..., shape, calibration}. */
     this.onface = null;
     /** Called with batches of 10 ms RMS levels: (first, levels, count). */
     this.onlevels = null;
     /** Called about once a second with {meanMs, p99Ms, batches, dropped, calibration}. */
     this.onstats = null;
-    /** Called once with a message when the worklet fails. */
+    /** Called once with {message, restarts} after a failed worklet was replaced. */
+    this.onrestart = null;
+    /** Called once with a message when the worklet failed and could not be replaced. */
     this.onerror = null;
+    this.attach(first);
+  }
+
+  attach({ node, info }) {
+    this.node = node;
+    this.info = info;
     node.port.onmessage = ({ data }) => this.dispatch(data);
+    node.onprocessorerror = () => this.recover('audio worklet stopped with an uncaught error');
+    this.inputNode.connect(node);
+    node.connect(this.outputNode);
   }
 
   dispatch(data) {
@@ -108,13 +174,40 @@ export class LipSyncNode {
     } else if (data.type === 'stats') {
       this.onstats?.(data);
     } else if (data.type === 'error') {
-      this.onerror?.(`audio worklet (${data.where}): ${data.message}`);
+      this.recover(`audio worklet (${data.where}): ${data.message}`);
+    }
+  }
+
+  /** Replaces a failed worklet node (and its engine) with a new one, at most MAX_RESTARTS a minute. */
+  async recover(message) {
+    if (this.recovering || this.failed) return;
+    this.recovering = true;
+    const old = this.node;
+    old.port.onmessage = null;
+    old.onprocessorerror = null;
+    this.inputNode.disconnect(old);
+    old.disconnect();
+    const now = performance.now();
+    this.restarts = this.restarts.filter((t) => now - t < RESTART_WINDOW_MS);
+    try {
+      if (this.restarts.length >= MAX_RESTARTS) {
+        throw new Error(`it failed ${MAX_RESTARTS + 1} times within a minute, so it was not restarted again`);
+      }
+      this.restarts.push(now);
+      this.attach(await this.spawn(this.engine));
+      this.reset();
+      this.onrestart?.({ message, restarts: this.restarts.length });
+    } catch (err) {
+      this.failed = true;
+      this.onerror?.(`${message}; ${err.message}`);
+    } finally {
+      this.recovering = false;
     }
   }
 
   /** The node to connect sources to. */
   get input() {
-    return this.node;
+    return this.inputNode;
   }
 
   /** Whether a model runs (false: level meter only). */
@@ -123,11 +216,11 @@ export class LipSyncNode {
   }
 
   connect(...args) {
-    return this.node.connect(...args);
+    return this.outputNode.connect(...args);
   }
 
   disconnect(...args) {
-    return this.node.disconnect(...args);
+    return this.outputNode.disconnect(...args);
   }
 
   /**
@@ -136,88 +229,160 @@ export class LipSyncNode {
    */
   reset({ calibrateSeconds, smooth = true } = {}) {
     this.epoch++;
+    if (calibrateSeconds !== undefined) this.engine = { calibrateSeconds, smooth };
     this.node.port.postMessage({ type: 'reset', epoch: this.epoch, calibrateSeconds, smooth });
     return this.epoch;
+  }
+
+  /**
+   * Test hook: the engine panics in its next render quantum. Does nothing unless the node was
+   * created with `testHooks: true` (docs/robustness.md).
+   */
+  testPanic() {
+    this.node.port.postMessage({ type: 'test-panic' });
+  }
+
+  /** Test hook: the engine is handed one block larger than its input buffer (counted in `dropped`). */
+  testOverflow() {
+    this.node.port.postMessage({ type: 'test-overflow' });
   }
 }
 
 /**
  * Creates live lip sync in `audioContext`. `model`: the .lsm bytes (Uint8Array or ArrayBuffer),
- * or null for the level meter only. Rejects with the model's own message if it is not usable.
+ * or null for the level meter only. Rejects with the model's own message if it is not usable,
+ * and with a SampleRateError (the model is fine) if the context runs at a rate the engine does
+ * not take: create the context at FALLBACK_SAMPLE_RATE then, the browser resamples.
  *
  * @param {BaseAudioContext} audioContext
  * @param {{model: Uint8Array|ArrayBuffer|null, calibrateSeconds?: number, smooth?: boolean,
- *          wasmModule?: WebAssembly.Module}} options
+ *          wasmModule?: WebAssembly.Module, testHooks?: boolean}} options
  * @returns {Promise<LipSyncNode>}
  */
-export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, wasmModule } = {}) {
+export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, wasmModule, testHooks = false } = {}) {
   const module = wasmModule ?? (await compileEngine());
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
   const bytes = model ? new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength) : null;
-  const node = new AudioWorkletNode(audioContext, 'lipsync-processor', {
-    numberOfInputs: 1,
-    numberOfOutputs: 1,
-    outputChannelCount: [1],
-    channelCount: 1,
-    channelCountMode: 'explicit',
-    channelInterpretation: 'speakers',
-    processorOptions: { module, model: bytes ? bytes.slice() : null, calibrateSeconds, smooth },
-  });
-  const info = await new Promise((resolve, reject) => {
-    let modelError = null;
-    node.port.onmessage = ({ data }) => {
-      if (data.type === 'model-error') modelError = data.message;
-      else if (data.type === 'ready') {
-        if (modelError) reject(new Error(`the model cannot be used: ${modelError}`));
-        else resolve(data);
-      } else if (data.type === 'error') reject(new Error(`audio worklet (${data.where}): ${data.message}`));
-    };
-    node.onprocessorerror = () => reject(new Error('audio worklet stopped with an uncaught error'));
-  });
-  const lipSync = new LipSyncNode(node, info);
-  node.onprocessorerror = () => lipSync.onerror?.('audio worklet stopped with an uncaught error');
-  return lipSync;
+  const spawn = (engine) => spawnProcessor(audioContext, { module, model: bytes, testHooks, ...engine });
+  const engine = { calibrateSeconds, smooth };
+  return new LipSyncNode(audioContext, spawn, await spawn(engine), engine);
 }
 
-/** Offline synthesis in a module Web Worker, with one parsed model. */
+function abortError() {
+  return new DOMException('the synthesis was cancelled', 'AbortError');
+}
+
+/**
+ * Offline synthesis in a module Web Worker, with one parsed model. Jobs run one at a time. A
+ * worker that dies (an uncaught error, a message that cannot be read, a Rust panic) rejects the
+ * job it was running with its error and is replaced; queued jobs go to the new worker. A job
+ * cancelled with its AbortSignal while it runs stops the worker too.
+ */
 export class OfflineSynthesizer {
   /** Resolves when the model is parsed; rejects with the model's own message if it is bad. */
-  static async create(model, wasmUrl = DEFAULT_WASM_URL) {
-    const worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+  static async create(model, wasmUrl = DEFAULT_WASM_URL, { testHooks = false } = {}) {
     const bytes = new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength).slice();
-    const ready = new Promise((resolve, reject) => {
-      worker.onmessage = ({ data }) => {
-        if (data.type === 'ready') resolve(data);
-        else if (data.type === 'init-error') reject(new Error(`the model cannot be used: ${data.message}`));
-      };
-      worker.onerror = (event) => reject(new Error(`the synthesis worker failed to start: ${event.message}`));
-      worker.postMessage({ type: 'init', wasmUrl: String(wasmUrl), model: bytes }, [bytes.buffer]);
-    });
+    const synthesizer = new OfflineSynthesizer(bytes, String(wasmUrl), testHooks);
     try {
-      return new OfflineSynthesizer(worker, await ready);
+      await synthesizer.started;
     } catch (err) {
-      worker.terminate();
+      synthesizer.terminate();
       throw err;
     }
+    return synthesizer;
   }
 
-  constructor(worker, info) {
-    this.worker = worker;
-    this.info = info;
+  constructor(modelBytes, wasmUrl, testHooks = false) {
+    this.model = modelBytes;
+    this.wasmUrl = wasmUrl;
+    this.testHooks = testHooks;
+    this.info = null;
     this.nextId = 1;
-    this.pending = new Map();
-    worker.onmessage = ({ data }) => {
-      const job = this.pending.get(data.id);
-      if (!job) return;
-      if (data.type === 'progress') job.onprogress?.(data.fraction);
-      else if (data.type === 'result') {
-        this.pending.delete(data.id);
-        job.resolve(data);
-      } else if (data.type === 'error') {
-        this.pending.delete(data.id);
-        job.reject(new Error(data.message));
-      }
-    };
+    this.queue = [];
+    this.current = null;
+    this.broken = null;
+    this.restarts = 0;
+    this.start();
+  }
+
+  /** Starts a worker; `started` settles when it is ready (or failed to load the model). */
+  start() {
+    const worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+    this.worker = worker;
+    this.ready = false;
+    const model = this.model.slice();
+    this.started = new Promise((resolve, reject) => {
+      worker.onmessage = ({ data }) => {
+        if (data.type === 'ready') {
+          this.info = data;
+          this.ready = true;
+          worker.onmessage = (event) => this.onMessage(worker, event.data);
+          resolve(data);
+          this.pump();
+        } else if (data.type === 'init-error') reject(new Error(`the model cannot be used: ${data.message}`));
+      };
+      worker.onerror = (event) => {
+        event.preventDefault();
+        if (this.ready) this.onCrash(worker, event.message || 'an uncaught error');
+        else reject(new Error(`the synthesis worker failed to start: ${event.message}`));
+      };
+      worker.onmessageerror = () => this.onCrash(worker, 'a message from it could not be read');
+      worker.postMessage({ type: 'init', wasmUrl: this.wasmUrl, model, testHooks: this.testHooks }, [model.buffer]);
+    });
+    this.started.catch((err) => {
+      if (this.worker !== worker) return;
+      this.broken = err;
+      for (const job of this.queue.splice(0)) job.reject(err);
+    });
+  }
+
+  /** Replaces the worker (after a crash, a panic or a cancelled job). */
+  restart() {
+    this.worker.onmessage = null;
+    this.worker.onerror = null;
+    this.worker.onmessageerror = null;
+    this.worker.terminate();
+    this.restarts++;
+    this.start();
+  }
+
+  onMessage(worker, data) {
+    const job = this.current;
+    if (worker !== this.worker || !job || data.id !== job.id) return;
+    if (data.type === 'progress') {
+      job.onprogress?.(data.fraction);
+      return;
+    }
+    if (data.type === 'result' || data.type === 'decoded') job.resolve(data);
+    else if (data.type === 'error') job.reject(Object.assign(new Error(data.message), { kind: data.kind }));
+    else return;
+    this.finish(job);
+    if (data.fatal) this.restart();
+    else this.pump();
+  }
+
+  onCrash(worker, reason) {
+    if (worker !== this.worker) return;
+    const job = this.current;
+    if (job) {
+      this.finish(job);
+      job.reject(new Error(`the synthesis worker failed: ${reason}`));
+    }
+    this.restart();
+  }
+
+  finish(job) {
+    job.signal?.removeEventListener('abort', job.onabort);
+    if (this.current === job) this.current = null;
+  }
+
+  /** Sends the next queued job when the worker is idle and ready. */
+  pump() {
+    if (this.current || !this.ready || this.queue.length === 0) return;
+    const job = this.queue.shift();
+    this.current = job;
+    const [message, transfer] = job.make();
+    this.worker.postMessage({ ...message, id: job.id }, transfer);
   }
 
   /** The closed-mouth shape of the model (54 numbers). */
@@ -225,41 +390,90 @@ export class OfflineSynthesizer {
     return this.info.silenceShape;
   }
 
-  run(message, transfer, onprogress) {
-    const id = this.nextId++;
+  /** Queues a job; `make` builds its message and transfer list when it is sent. */
+  run(make, { onprogress, signal } = {}) {
+    if (this.broken) return Promise.reject(this.broken);
+    if (signal?.aborted) return Promise.reject(abortError());
     return new Promise((resolve, reject) => {
-      this.pending.set(id, { resolve, reject, onprogress });
-      this.worker.postMessage({ ...message, type: 'synth', id }, transfer);
+      const job = { id: this.nextId++, make, resolve, reject, onprogress, signal };
+      job.onabort = () => {
+        const queued = this.queue.indexOf(job);
+        if (queued >= 0) this.queue.splice(queued, 1);
+        else if (this.current === job) {
+          this.finish(job);
+          this.restart();
+        } else return;
+        reject(abortError());
+      };
+      signal?.addEventListener('abort', job.onabort, { once: true });
+      this.queue.push(job);
+      this.pump();
     });
   }
 
   /**
    * Face track of a recording. WAV is decoded by Rust (the track equals `lipsync synth`); other
-   * formats by the browser (decodeAudioData, then mixed to mono).
+   * formats, and WAV files the Rust decoder declines (A-law, mu-law, 64-bit float, odd headers),
+   * by the browser (decodeAudioData, then mixed to mono; `wavError` says why Rust declined).
+   * `audioBuffer`, if given, is the browser's decoding of the same bytes (saves decoding twice).
+   * `signal` (an AbortSignal) cancels: the promise rejects with an AbortError.
    *
    * @param {ArrayBuffer} arrayBuffer the file's bytes (not detached)
    * @param {{mode?: 'exact'|'paper'|'realtime', smooth?: boolean, onprogress?: (f: number) => void,
-   *          audioContext?: BaseAudioContext}} options
+   *          audioContext?: BaseAudioContext, audioBuffer?: AudioBuffer, signal?: AbortSignal}} options
    * @returns {Promise<{faces: object[], track: Float32Array, stride: number, csv: string,
-   *          duration: number, ms: number, decoder: 'rust-wav'|'browser'}>}
+   *          duration: number, ms: number, decoder: 'rust-wav'|'browser', wavError?: string}>}
    */
-  async synthesizeFile(arrayBuffer, { mode = 'exact', smooth = true, onprogress, audioContext } = {}) {
-    let result;
+  async synthesizeFile(arrayBuffer, { mode = 'exact', smooth = true, onprogress, audioContext, audioBuffer, signal } = {}) {
+    let result = null;
     let decoder;
     let duration;
+    let wavError;
     if (isWav(arrayBuffer)) {
-      const bytes = new Uint8Array(arrayBuffer.slice(0));
-      result = await this.run({ wav: bytes, mode, smooth }, [bytes.buffer], onprogress);
-      decoder = 'rust-wav';
-    } else {
-      const { samples, sampleRate } = await decodeToMono(arrayBuffer, audioContext);
-      result = await this.run({ samples, sampleRate, mode, smooth }, [samples.buffer], onprogress);
+      try {
+        result = await this.run(() => {
+          const bytes = new Uint8Array(arrayBuffer.slice(0));
+          return [{ type: 'synth', wav: bytes, mode, smooth }, [bytes.buffer]];
+        }, { onprogress, signal });
+        decoder = 'rust-wav';
+      } catch (err) {
+        if (err.kind !== 'decode') throw err;
+        wavError = err.message;
+      }
+    }
+    if (!result) {
+      const { samples, sampleRate } = audioBuffer ? mixToMono(audioBuffer) : await decodeToMono(arrayBuffer, audioContext);
+      if (signal?.aborted) throw abortError();
+      result = await this.run(() => [{ type: 'synth', samples, sampleRate, mode, smooth }, [samples.buffer]], { onprogress, signal });
       decoder = 'browser';
       duration = samples.length / sampleRate;
     }
     const faces = facesFromTrack(result.faces, result.stride);
     duration ??= faces.length * FACE_SECONDS;
-    return { faces, track: result.faces, stride: result.stride, csv: result.csv, ms: result.ms, duration, decoder };
+    return { faces, track: result.faces, stride: result.stride, csv: result.csv, ms: result.ms, duration, decoder, wavError };
+  }
+
+  /**
+   * A WAV file decoded by the Rust decoder (the command line's) as a mono AudioBuffer in
+   * `audioContext`: for playing WAV files the browser cannot decode (64-bit float). Rejects with
+   * the decoder's message.
+   */
+  async decodeWav(arrayBuffer, audioContext, { signal } = {}) {
+    const { samples, sampleRate } = await this.run(() => {
+      const bytes = new Uint8Array(arrayBuffer.slice(0));
+      return [{ type: 'decode', wav: bytes }, [bytes.buffer]];
+    }, { signal });
+    const buffer = audioContext.createBuffer(1, Math.max(1, samples.length), sampleRate);
+    buffer.copyToChannel(samples, 0);
+    return buffer;
+  }
+
+  /**
+   * Test hook: the worker's next job dies with an uncaught error, as a crashing worker would.
+   * Does nothing unless created with `{testHooks: true}` (docs/robustness.md).
+   */
+  testCrash() {
+    this.worker.postMessage({ type: 'test-crash' });
   }
 
   terminate() {
@@ -298,10 +512,22 @@ export async function decodeToMono(arrayBuffer, audioContext) {
   } catch (err) {
     throw new Error(`not an audio file this browser can decode (${err?.message || err?.name || 'unknown error'})`);
   }
+  return { ...mixToMono(buffer), buffer };
+}
+
+/**
+ * An AudioBuffer mixed to mono by averaging the channels. Refuses audio longer than
+ * MAX_FILE_SECONDS (as the Rust WAV decoder does) before allocating anything for it.
+ */
+export function mixToMono(buffer) {
+  const seconds = buffer.length / buffer.sampleRate;
+  if (seconds > MAX_FILE_SECONDS) {
+    throw new RangeError(`too long: ${(seconds / 3600).toFixed(1)} h of audio exceeds the limit of ${MAX_FILE_SECONDS / 3600} h`);
+  }
   const samples = new Float32Array(buffer.length);
   for (let c = 0; c < buffer.numberOfChannels; c++) {
     const channel = buffer.getChannelData(c);
     for (let i = 0; i < samples.length; i++) samples[i] += channel[i] / buffer.numberOfChannels;
   }
-  return { samples, sampleRate: buffer.sampleRate, buffer };
+  return { samples, sampleRate: buffer.sampleRate };
 }

@@ -137,6 +137,10 @@ pub fn decode_bytes(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio,
         return match decode_wav_hound(bytes, layout.as_ref()) {
             Ok(audio) => Ok(audio),
             Err(HoundFailure::Final(e)) => Err(e),
+            // hound refuses 64-bit floats, which symphonia (absent in WebAssembly) would read.
+            Err(HoundFailure::Declined(_)) if layout.as_ref().is_some_and(is_float64) => {
+                decode_float64(bytes, layout.as_ref().expect("checked above"))
+            }
             // hound is strict; symphonia reads some headers and codecs it refuses.
             Err(HoundFailure::Declined(reason)) => decode_with_symphonia(bytes, Some("wav"))
                 .map_err(|e| match e {
@@ -154,9 +158,12 @@ fn is_riff_wave(bytes: &[u8]) -> bool {
 
 /// What the RIFF chunks of a WAV declare, read without trusting any of it.
 struct WavLayout {
+    /// The fmt chunk's format tag (1 PCM, 3 IEEE float, 6 A-law, 7 mu-law, 0xFFFE extensible).
+    format_tag: u16,
     channels: u16,
     sample_rate: u32,
     block_align: u16,
+    bits_per_sample: u16,
     /// Offset of the first data byte and the data length the header declares, if there is a
     /// `data` chunk.
     data: Option<(usize, u32)>,
@@ -180,10 +187,22 @@ fn wav_layout(bytes: &[u8]) -> Option<WavLayout> {
         let body = pos + 8;
         if id == b"fmt " {
             let field = bytes.get(body..body.checked_add(14)?)?;
+            let bits = bytes
+                .get(body + 14..body + 16)
+                .map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
+            let mut format_tag = u16::from_le_bytes([field[0], field[1]]);
+            // WAVE_FORMAT_EXTENSIBLE: the sub-format GUID starts with the real tag.
+            if format_tag == 0xFFFE && size >= 40 {
+                if let Some(sub) = bytes.get(body + 24..body + 26) {
+                    format_tag = u16::from_le_bytes([sub[0], sub[1]]);
+                }
+            }
             layout = Some(WavLayout {
+                format_tag,
                 channels: u16::from_le_bytes([field[2], field[3]]),
                 sample_rate: u32::from_le_bytes([field[4], field[5], field[6], field[7]]),
                 block_align: u16::from_le_bytes([field[12], field[13]]),
+                bits_per_sample: bits,
                 data: None,
             });
         } else if id == b"data" {
@@ -285,6 +304,38 @@ fn decode_wav_hound(bytes: &[u8], layout: Option<&WavLayout>) -> Result<Audio, H
     })
 }
 
+/// IEEE float samples of 8 bytes each.
+fn is_float64(layout: &WavLayout) -> bool {
+    layout.format_tag == 3
+        && layout.bits_per_sample == 64
+        && layout.channels > 0
+        && usize::from(layout.block_align) == 8 * usize::from(layout.channels)
+}
+
+/// 64-bit float samples, converted to f32 and mixed like every other WAV (symphonia, the
+/// native decoder before this path existed, is the unit test's reference).
+fn decode_float64(bytes: &[u8], layout: &WavLayout) -> Result<Audio, AudioError> {
+    let Some((offset, len)) = layout.data else {
+        return Err(AudioError::Malformed(
+            "no data chunk after the fmt chunk".into(),
+        ));
+    };
+    let frames = u64::from(len) / u64::from(layout.block_align);
+    check_length(frames, layout.sample_rate)?;
+    let data = bytes
+        .get(offset..offset.saturating_add(len as usize))
+        .ok_or(AudioError::Malformed("data chunk outside the file".into()))?;
+    let format = PackedFormat {
+        channels: usize::from(layout.channels),
+        container: 8,
+        float: true,
+    };
+    Ok(Audio {
+        samples: format.convert(data)?,
+        sample_rate: layout.sample_rate,
+    })
+}
+
 /// How samples sit in the data chunk: little-endian, `container` bytes each, interleaved.
 struct PackedFormat {
     channels: usize,
@@ -317,6 +368,9 @@ impl PackedFormat {
     /// own width; 8-bit samples are unsigned with 128 as zero.
     fn sample(&self, b: &[u8]) -> f32 {
         match (self.float, self.container) {
+            (true, 8) => {
+                f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32
+            }
             (true, _) => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
             (false, 1) => (f32::from(b[0]) - 128.0) * (1.0 / 128.0),
             (false, 2) => f32::from(i16::from_le_bytes([b[0], b[1]])) * (1.0 / 32_768.0),
@@ -721,4 +775,68 @@ fn is_pcm(codec: symphonia::core::codecs::CodecType) -> bool {
         CODEC_TYPE_PCM_MULAW,
     ]
     .contains(&codec)
+}
+
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod tests {
+    use super::*;
+
+    /// A WAV of 64-bit float stereo samples (hound cannot write these).
+    fn float64_wav(frames: &[[f64; 2]], rate: u32) -> Vec<u8> {
+        let data: Vec<u8> = frames
+            .iter()
+            .flat_map(|f| f.iter().flat_map(|v| v.to_le_bytes()))
+            .collect();
+        let mut b = Vec::new();
+        b.extend_from_slice(b"RIFF");
+        b.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
+        b.extend_from_slice(b"WAVEfmt ");
+        b.extend_from_slice(&16u32.to_le_bytes());
+        for v in [3u16, 2] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&rate.to_le_bytes());
+        b.extend_from_slice(&(rate * 16).to_le_bytes());
+        for v in [16u16, 64] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(b"data");
+        b.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        b.extend_from_slice(&data);
+        b
+    }
+
+    #[test]
+    fn float64_samples_decode_exactly_as_symphonia_decodes_them() {
+        let frames: Vec<[f64; 2]> = (0..4000)
+            .map(|i| {
+                let t = f64::from(i) / 8000.0;
+                [
+                    0.6 * (2.0 * std::f64::consts::PI * 440.0 * t).sin(),
+                    0.3 * (2.0 * std::f64::consts::PI * 97.0 * t).cos(),
+                ]
+            })
+            .collect();
+        let bytes = float64_wav(&frames, 8000);
+        let layout = wav_layout(&bytes).expect("layout");
+        assert!(is_float64(&layout));
+        let ours = decode_bytes(&bytes, Some("wav")).expect("decodes");
+        let reference = decode_with_symphonia(&bytes, Some("wav")).expect("symphonia decodes");
+        assert_eq!(ours.sample_rate, reference.sample_rate);
+        assert_eq!(ours.samples, reference.samples);
+    }
+
+    #[test]
+    fn non_finite_float64_samples_are_named() {
+        let mut frames = vec![[0.0f64; 2]; 10];
+        frames[7][1] = f64::NAN;
+        let err = decode_bytes(&float64_wav(&frames, 8000), Some("wav")).unwrap_err();
+        assert!(matches!(
+            err,
+            AudioError::NonFinite {
+                frame: 7,
+                channel: 1
+            }
+        ));
+    }
 }

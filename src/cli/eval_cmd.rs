@@ -1,7 +1,7 @@
 //! `lipsync eval`.
 
 use super::train_cmd::load_split;
-use super::{read_model, CliError};
+use super::{options, read_model, CliError};
 use crate::corpus::{Clip, Split};
 use crate::eval::{evaluate, EvalSettings};
 use clap::Args;
@@ -39,19 +39,20 @@ pub struct EvalArgs {
     #[arg(long)]
     no_baselines: bool,
     /// Soft output temperature (0 = the paper's hard decision).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE, value_parser = options::non_negative)]
     soft: f32,
-    /// Offline smoothing weights as `silence_voice,state_state,state_sequence,different_sequences`.
-    #[arg(long)]
-    smoothing: Option<String>,
+    /// Smoothing weights (offline and real time) as
+    /// `silence_voice,state_state,state_sequence,different_sequences`, each at least 0.
+    #[arg(long, value_name = "W,W,W,W", value_parser = options::smoothing_weights)]
+    smoothing: Option<crate::smoothing::SmoothingSettings>,
     /// A face frame is voiced when at least this many of its 4 acoustic frames are.
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN, value_parser = options::voiced_min)]
     voiced_min: usize,
     /// Offline: silent gaps of at most this many faces inside speech decode as voice (0 = paper).
     #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
     bridge: usize,
     /// Offline: move the voicing threshold by this many dB (negative = more voice).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = options::finite)]
     threshold_offset: f32,
     /// Print every clip's scores.
     #[arg(long)]
@@ -101,25 +102,9 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         ..EvalSettings::default()
     };
     let mut settings = settings;
-    if let Some(text) = &args.smoothing {
-        let w: Vec<f32> = text
-            .split(',')
-            .filter_map(|v| v.trim().parse().ok())
-            .collect();
-        if w.len() != 4 {
-            return Err(CliError::Message(format!(
-                "--smoothing needs 4 comma-separated numbers, got '{text}'"
-            )));
-        }
-        let s = crate::smoothing::SmoothingSettings {
-            silence_voice: w[0],
-            state_state: w[1],
-            state_sequence: w[2],
-            different_sequences: w[3],
-            protect_closed: true,
-        };
+    if let Some(s) = &args.smoothing {
         settings.smoothing = s.clone();
-        settings.realtime_smoothing = s;
+        settings.realtime_smoothing = s.clone();
     }
     let started = std::time::Instant::now();
     let report =

@@ -1,6 +1,7 @@
 //! Command-line interface (native only): `lipsync train | synth | eval | inspect | validate`.
 
 mod eval_cmd;
+mod options;
 mod progress;
 mod synth_cmd;
 mod train_cmd;
@@ -37,12 +38,15 @@ enum Command {
     },
 }
 
-/// An error for the user: printed as one message, exit code 1.
+/// An error for the user: printed as one message.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// Anything with a message.
+    /// Anything with a message (exit code 1).
     #[error("{0}")]
     Message(String),
+    /// Options that cannot be used as given (exit code 2, as clap's own usage errors).
+    #[error("{0}")]
+    Usage(String),
 }
 
 impl CliError {
@@ -144,7 +148,10 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            match e {
+                CliError::Usage(_) => ExitCode::from(2),
+                CliError::Message(_) => ExitCode::FAILURE,
+            }
         }
     }
 }

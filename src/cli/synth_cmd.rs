@@ -1,6 +1,6 @@
 //! `lipsync synth`.
 
-use super::{read_model, CliError};
+use super::{options, read_model, CliError};
 use crate::audio::decode::decode_file;
 use crate::decoding::{
     run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
@@ -39,10 +39,10 @@ pub struct SynthArgs {
     #[arg(long)]
     realtime: bool,
     /// Offline search: the paper's bounded level building or the exact search.
-    #[arg(long, value_enum, default_value = "exact")]
+    #[arg(long, value_enum, default_value = "exact", conflicts_with = "realtime")]
     search: Search,
     /// Real time: calibrate on the first SECONDS of input (the paper); default adaptive means.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", requires = "realtime", value_parser = options::positive)]
     calibrate: Option<f32>,
     /// Real time with the live worklet's low-latency options (faces decoded without waiting for
     /// the delta lookahead) instead of the paper's decoder.
@@ -50,18 +50,18 @@ pub struct SynthArgs {
     low_latency: bool,
     /// Output the posterior-weighted mean of each line's candidates at this temperature (nats per
     /// acoustic frame) instead of the winner's shape; 0 gives the paper's hard decision.
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE, value_parser = options::non_negative)]
     soft: f32,
     /// A face frame is voiced when at least this many of its 4 acoustic frames are above the
     /// silence threshold (the paper: 2).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN, value_parser = options::voiced_min)]
     voiced_min: usize,
     /// Offline: silent gaps inside speech of at most this many 40 ms faces are decoded as
     /// voice (the paper: 0).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES, conflicts_with = "realtime")]
     bridge: usize,
     /// Real time: silent faces after voice still decoded as voice (the paper: 0).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES, requires = "realtime")]
     hangover: usize,
     /// Turn smoothing off.
     #[arg(long)]

@@ -1,7 +1,7 @@
 //! `lipsync train`.
 
 use super::progress::Bars;
-use super::CliError;
+use super::{options, CliError};
 use crate::corpus::{load_all, open_corpus, Clip, Split};
 use crate::training::{train, TrainSettings};
 use clap::Args;
@@ -33,13 +33,13 @@ pub struct TrainArgs {
     #[arg(long)]
     cluster_windows: Option<usize>,
     /// Weight of face shapes in the sequence distance.
-    #[arg(long)]
+    #[arg(long, value_parser = options::non_negative)]
     face_weight: Option<f32>,
     /// Weight of acoustics in the sequence distance.
-    #[arg(long)]
+    #[arg(long, value_parser = options::non_negative)]
     acoustic_weight: Option<f32>,
     /// RMS landmark distance (eye-corner units) for a window to train a sequence.
-    #[arg(long)]
+    #[arg(long, value_parser = options::non_negative)]
     similarity: Option<f32>,
     /// Most windows per sequence.
     #[arg(long)]
@@ -49,7 +49,7 @@ pub struct TrainArgs {
     seed: Option<u64>,
     /// A face frame is voiced (and trains) when at least this many of its 4 acoustic frames are
     /// above the silence threshold (default 2).
-    #[arg(long)]
+    #[arg(long, value_parser = options::voiced_min)]
     voiced_min: Option<usize>,
     /// Do not fit the refiners (the paper's model has none).
     #[arg(long)]
@@ -86,7 +86,9 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
     let mut s = match &args.settings {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| CliError::at(p, e))?;
-            serde_json::from_str(&text).map_err(|e| CliError::at(p, e))?
+            // A misspelt key would silently train with the default: refused like a bad flag.
+            serde_json::from_str(&text)
+                .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?
         }
         None => TrainSettings::default(),
     };

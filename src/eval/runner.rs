@@ -126,9 +126,14 @@ pub enum EvalError {
         /// Cause.
         source: SynthError,
     },
-    /// The real-time front end refused its settings.
-    #[error("real-time front end: {0}")]
-    Features(#[from] FeatureError),
+    /// The real-time front end refused a clip (or the clip calibrating it).
+    #[error("clip {clip}: real-time front end: {source}")]
+    Realtime {
+        /// Clip id.
+        clip: String,
+        /// Cause.
+        source: FeatureError,
+    },
     /// Nothing to evaluate.
     #[error("no test clips")]
     NoClips,
@@ -234,7 +239,11 @@ pub fn evaluate(
             } else {
                 options
             };
-            let frames = run_realtime(model, &c.audio.samples, c.audio.sample_rate, norm, options)?;
+            let frames = run_realtime(model, &c.audio.samples, c.audio.sample_rate, norm, options)
+                .map_err(|source| EvalError::Realtime {
+                    clip: c.info.id.clone(),
+                    source,
+                })?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok(score(i, &shapes, Some(&sources)))
@@ -283,7 +292,7 @@ fn calibration_from(
     test: &[Clip],
     i: usize,
     cfg: &features::FrontEndConfig,
-) -> Result<Normalisation, FeatureError> {
+) -> Result<Normalisation, EvalError> {
     let speaker = &test[i].info.speaker;
     let n = test.len();
     let other = (1..n)
@@ -291,7 +300,12 @@ fn calibration_from(
         .find(|&k| &test[k].info.speaker == speaker)
         .unwrap_or(i);
     let c = &test[other];
-    let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg)?;
+    let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg).map_err(|source| {
+        EvalError::Realtime {
+            clip: c.info.id.clone(),
+            source,
+        }
+    })?;
     Ok(Normalisation::Fixed {
         means: a.means,
         threshold: a.threshold,

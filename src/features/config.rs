@@ -26,6 +26,8 @@ pub enum MeanScope {
 /// All levels are in dB of mean-square power (0 dB = a full-scale square wave, so a full-scale
 /// sine is -3 dB).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// A settings file may give any subset of the fields; a misspelt one is an error.
+#[serde(default, deny_unknown_fields)]
 pub struct SilenceConfig {
     /// Histogram bin width.
     pub bin_db: f32,
@@ -63,6 +65,8 @@ impl Default for SilenceConfig {
 /// Parameters of the acoustic front end. `Default` gives the paper's values (12 MFCC + log energy
 /// every 10 ms) with the usual HTK choices where the paper says nothing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// A settings file may give any subset of the fields; a misspelt one is an error.
+#[serde(default, deny_unknown_fields)]
 pub struct FrontEndConfig {
     /// Frame step in milliseconds (frame `k` is centred at `(k + 0.5) * frame_ms`).
     pub frame_ms: f32,

@@ -5,6 +5,8 @@ use serde::{Deserialize, Serialize};
 
 /// Settings of one Baum-Welch run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// A settings file may give any subset of the fields; a misspelt one is an error.
+#[serde(default, deny_unknown_fields)]
 pub struct TrainSettings {
     /// Upper bound on EM iterations.
     pub max_iterations: usize,

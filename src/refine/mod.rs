@@ -27,6 +27,7 @@ pub type FaceFeatures = [f32; FEATURE_DIMS];
 
 /// How many faces around the current one a [`Refiner`] reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RefineContext {
     /// Faces before the current one whose features are read.
     pub features_past: u8,

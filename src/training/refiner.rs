@@ -18,6 +18,8 @@ use serde::{Deserialize, Serialize};
 
 /// How the refiners are fitted.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// A settings file may give any subset of the fields; a misspelt one is an error.
+#[serde(default, deny_unknown_fields)]
 pub struct RefineSettings {
     /// Context of the offline refiner.
     pub offline: RefineContext,

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// Every training setting. Defaults follow the paper where it gives a value.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrainSettings {
     /// Front end (stored in the model; synthesis uses the same).
     pub frontend: FrontEndConfig,

@@ -204,6 +204,45 @@ impl LiveSynth {
     }
 }
 
+/// A WAV file decoded by the command line's decoder and mixed to mono (for playing a file the
+/// browser cannot decode, such as 64-bit float WAV).
+#[wasm_bindgen]
+pub struct DecodedWav {
+    samples: Vec<f32>,
+    sample_rate: u32,
+}
+
+#[wasm_bindgen]
+impl DecodedWav {
+    /// Decodes `wav_bytes`; a file the decoder declines rejects with an `AudioDecodeError`.
+    #[wasm_bindgen(constructor)]
+    pub fn new(wav_bytes: &[u8]) -> Result<DecodedWav, JsValue> {
+        let audio = decode_bytes(wav_bytes, Some("wav")).map_err(audio_decode_error)?;
+        Ok(DecodedWav {
+            samples: audio.samples,
+            sample_rate: audio.sample_rate,
+        })
+    }
+
+    /// The mono samples (a copy).
+    pub fn samples(&self) -> Vec<f32> {
+        self.samples.clone()
+    }
+
+    /// Sample rate in Hz.
+    pub fn sample_rate(&self) -> u32 {
+        self.sample_rate
+    }
+}
+
+/// A decoding error as a JS `Error` named `AudioDecodeError`, so callers can tell it from a
+/// synthesis error and decode the file another way.
+fn audio_decode_error(e: impl std::fmt::Display) -> JsValue {
+    let error = js_sys::Error::new(&e.to_string());
+    error.set_name("AudioDecodeError");
+    JsValue::from(error)
+}
+
 /// Offline synthesis of whole recordings with one parsed model (for the Web Worker).
 #[wasm_bindgen]
 pub struct Synthesizer {
@@ -300,16 +339,19 @@ impl Synthesizer {
     }
 
     /// Decodes a WAV file with the same decoder as the command line, then synthesises it, so the
-    /// track equals `lipsync synth` on the same file.
+    /// track equals `lipsync synth` on the same file. A file the decoder declines (A-law, 64-bit
+    /// float, an odd header...) rejects with an `Error` named `AudioDecodeError`, so the caller
+    /// can tell it from a synthesis error and decode the file another way.
     pub fn synthesize_wav(
         &self,
         wav_bytes: &[u8],
         mode: &str,
         smooth: bool,
         progress: Option<js_sys::Function>,
-    ) -> Result<Vec<f32>, JsError> {
-        let audio = decode_bytes(wav_bytes, Some("wav")).map_err(js_err)?;
+    ) -> Result<Vec<f32>, JsValue> {
+        let audio = decode_bytes(wav_bytes, Some("wav")).map_err(audio_decode_error)?;
         self.synthesize(&audio.samples, audio.sample_rate, mode, smooth, progress)
+            .map_err(JsValue::from)
     }
 
     /// The face records as CSV, with the command line's columns and formatting.

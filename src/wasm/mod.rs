@@ -11,10 +11,21 @@
 
 pub mod engine;
 pub mod features;
+pub mod panic;
 
 use wasm_bindgen::prelude::*;
 
 use crate::audio::level::RmsMeter;
+
+/// The sample rates the engine takes, as `[min, max]` in Hz (live and offline alike), so
+/// JavaScript can tell a device rate it must resample from a model error.
+#[wasm_bindgen(js_name = sampleRateRange)]
+pub fn sample_rate_range() -> Vec<u32> {
+    vec![
+        crate::features::MIN_SAMPLE_RATE,
+        crate::features::MAX_SAMPLE_RATE,
+    ]
+}
 
 /// Samples the input buffer of a [`LevelMeter`] holds: 32 render quanta, far more than one call
 /// ever needs, so callers may batch blocks if they like.
@@ -26,6 +37,7 @@ pub struct LevelMeter {
     meter: RmsMeter,
     input: Vec<f32>,
     levels: Vec<f32>,
+    panic_armed: bool,
 }
 
 #[wasm_bindgen]
@@ -89,6 +101,14 @@ impl LevelMeter {
         self.meter.reset();
         self.levels.clear();
     }
+
+    /// Test hook: the next [`process`](Self::process) call panics, as a bug in the engine would,
+    /// so the recovery of the AudioWorklet and the page can be tested end to end. Only the
+    /// worklet's `test-panic` message calls it, and the worklet honours that message only when
+    /// it was created with `testHooks: true` (docs/robustness.md).
+    pub fn panic_on_next_process(&mut self) {
+        self.panic_armed = true;
+    }
 }
 
 impl LevelMeter {
@@ -98,11 +118,15 @@ impl LevelMeter {
             meter,
             input: vec![0.0; LEVEL_INPUT_CAPACITY],
             levels,
+            panic_armed: false,
         }
     }
 
     /// The allocation-free core of [`process`](Self::process); `Err` carries the capacity.
     fn process_block(&mut self, len: usize) -> Result<usize, usize> {
+        if std::mem::take(&mut self.panic_armed) {
+            panic!("LevelMeter.process: panic requested by the test hook");
+        }
         let Some(block) = self.input.get(..len) else {
             return Err(self.input.len());
         };
@@ -134,6 +158,20 @@ mod tests {
         assert_eq!(total, 100);
         assert_eq!(meter.frames_emitted(), 100.0);
         assert_eq!(meter.levels.capacity(), capacity_before);
+    }
+
+    #[test]
+    fn the_test_hook_panics_once() {
+        let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
+        meter.panic_on_next_process();
+        let caught =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| meter.process_block(128)));
+        let message = caught.expect_err("the armed call panics");
+        assert_eq!(
+            message.downcast_ref::<&str>().copied(),
+            Some("LevelMeter.process: panic requested by the test hook")
+        );
+        assert_eq!(meter.process_block(128), Ok(0));
     }
 
     #[test]

@@ -3,8 +3,10 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
 use lipsync_hmm::audio::Audio;
 use lipsync_hmm::corpus::{load_all, open_corpus, Clip};
@@ -12,6 +14,51 @@ use lipsync_hmm::face::FaceShape;
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::model::{from_bytes, to_bytes, Model};
 use lipsync_hmm::training::{train, SilentProgress, TrainSettings};
+
+/// What one run of the command line did.
+pub struct CliRun {
+    /// Exit status 0.
+    pub ok: bool,
+    /// The exit code (`None` when killed by a signal).
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Runs `lipsync` with a deadline, so a hang fails the test instead of stalling it; a panic
+/// message on stderr fails it too.
+pub fn lipsync(args: &[&str], deadline: Duration) -> CliRun {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lipsync"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start lipsync");
+    let started = Instant::now();
+    loop {
+        if child.try_wait().expect("poll lipsync").is_some() {
+            break;
+        }
+        if started.elapsed() > deadline {
+            let _ = child.kill();
+            panic!("lipsync {args:?} still running after {deadline:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let out = child.wait_with_output().expect("collect lipsync output");
+    let run = CliRun {
+        ok: out.status.success(),
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert!(
+        !run.stderr.contains("panicked"),
+        "lipsync {args:?} panicked: {}",
+        run.stderr
+    );
+    run
+}
 
 /// A directory under the system temp dir, removed on drop.
 pub struct TempDir(PathBuf);

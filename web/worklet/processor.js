@@ -3,16 +3,26 @@
 //
 // The page compiles the wasm module once and passes it in processorOptions.module, with the model
 // file's bytes in processorOptions.model (optional: without them only the meter runs). Per
-// quantum nothing is allocated on the Rust side and the JS side reuses its message objects (the
-// clone happens inside postMessage). process() never throws: the first error is reported through
-// the port and the processor goes quiet.
+// quantum nothing is allocated on the Rust side and the JS side reuses its message objects and
+// its views of wasm memory (the clone happens inside postMessage). Faces are copied into one
+// reused record and cloned, not transferred from a pool of buffers: a buffer the page sends back
+// arrives in this scope as a new ArrayBuffer object, so a pool would move the allocation to the
+// return message instead of removing it, and a 61-float clone costs less than that round trip.
+//
+// Failures: process() never throws. Any error (a JS exception or a Rust panic, whose message the
+// panic hook keeps) in the constructor, in reset or in process is reported once through the port
+// as {type: 'error', where, message} and the processor goes quiet (process returns false);
+// lipsync.js then replaces the node. A sample rate the engine does not take is not a failure:
+// 'ready' says so (rateError) and only the meter runs.
 //
 // Timing: the worklet's only clock is Date.now() (1 ms steps), so the cost is measured over
 // batches of TIMING_QUANTA quanta and divided by the 40 ms face frames the batch covered. The
 // page gets the mean and the 99th percentile of those per-frame costs once a second.
 
 import './polyfill.js';
-import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
+import {
+  faceStride, initSync, LevelMeter, LiveSynth, sampleRateRange, takePanicMessage,
+} from '../pkg/lipsync_hmm.js';
 
 /** Levels per message to the page: 5 x 10 ms keeps the meter smooth at 20 messages/s. */
 const LEVELS_PER_MESSAGE = 5;
@@ -22,6 +32,13 @@ const TIMING_QUANTA = 32;
 const TIMING_HISTORY = 100;
 /** Quanta between statistics messages (about one second at 48 kHz). */
 const STATS_QUANTA = 375;
+
+function describe(err) {
+  // A Rust panic surfaces as `RuntimeError: unreachable`; the hook kept what really happened.
+  const panic = takePanicMessage();
+  if (panic) return `Rust panic: ${panic}`;
+  return err instanceof Error ? `${err.name}: ${err.message}` : String(err);
+}
 
 class LipsyncProcessor extends AudioWorkletProcessor {
   constructor(options) {
@@ -47,13 +64,18 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       quantaSinceStats: 0,
     };
     this.statsMessage = { type: 'stats', meanMs: 0, p99Ms: 0, batches: 0, dropped: 0, calibration: 1 };
+    this.facesView = null;
     this.port.onmessage = (event) => this.onMessage(event.data);
     try {
       const opts = options?.processorOptions ?? {};
       const module = opts.module;
+      this.testHooks = opts.testHooks === true;
       if (!(module instanceof WebAssembly.Module)) {
         throw new TypeError('processorOptions.module must be a compiled WebAssembly.Module');
       }
+      // Every processor of this AudioWorkletGlobalScope shares one wasm instance. A trap leaves
+      // the frames it unwound through allocated on the wasm stack (a few KB of its 1 MB) and the
+      // panicking object borrowed; a new processor builds new engine objects and goes on.
       const wasm = initSync({ module });
       this.memory = wasm.memory;
       this.meter = new LevelMeter(Math.round(sampleRate));
@@ -64,7 +86,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.faceMessage = {
         type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, calibration: 1, record: this.faceRecord,
       };
-      if (opts.model instanceof Uint8Array) {
+      const [minRate, maxRate] = sampleRateRange();
+      const rate = Math.round(sampleRate);
+      let rateError = null;
+      if (rate < minRate || rate > maxRate) {
+        rateError = { sampleRate: rate, min: minRate, max: maxRate };
+      } else if (opts.model instanceof Uint8Array) {
         // A bad model leaves the meter running; the page hears about it once.
         try {
           this.modelBytes = opts.model;
@@ -76,7 +103,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         }
       }
       this.refreshView();
-      this.port.postMessage({ type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null });
+      this.port.postMessage({
+        type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null, rateError,
+      });
     } catch (err) {
       this.fail(err, 'constructor');
     }
@@ -90,6 +119,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.synthPtr = this.synth.input_ptr();
     this.synthCapacity = this.synth.input_capacity();
     this.synthView = null;
+    this.facesView = null;
     this.refreshView();
   }
 
@@ -100,6 +130,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     }
     if (this.synth && (this.synthView === null || this.synthView.buffer !== this.memory.buffer)) {
       this.synthView = new Float32Array(this.memory.buffer, this.synthPtr, this.synthCapacity);
+    }
+    if (this.synth && (this.facesView === null || this.facesView.buffer !== this.memory.buffer)) {
+      // The face buffer never moves (it is allocated once at its full size), so one view of all
+      // of wasm memory from its address on serves every call.
+      const ptr = this.synth.faces_ptr();
+      this.facesView = new Float32Array(this.memory.buffer, ptr, (this.memory.buffer.byteLength - ptr) >> 2);
     }
   }
 
@@ -119,6 +155,11 @@ class LipsyncProcessor extends AudioWorkletProcessor {
           this.synth.reset();
         }
         this.timing.count = 0;
+      } else if (data?.type === 'test-panic' && this.testHooks) {
+        this.meter.panic_on_next_process();
+      } else if (data?.type === 'test-overflow' && this.testHooks && this.synth) {
+        // The engine clamps the block and counts it; the next statistics show it.
+        this.synth.process(this.synthCapacity + 1);
       }
     } catch (err) {
       this.fail(err, 'reset');
@@ -171,9 +212,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   postFaces(count) {
     // A face may have made wasm memory grow in principle; the views are checked first.
     this.refreshView();
-    const all = new Float32Array(this.memory.buffer, this.synth.faces_ptr(), count * this.stride);
+    const all = this.facesView;
+    const record = this.faceRecord;
     for (let i = 0; i < count; i++) {
-      this.faceRecord.set(all.subarray(i * this.stride, (i + 1) * this.stride));
+      // An element loop: subarray() would make a view object per face.
+      const base = i * this.stride;
+      for (let k = 0; k < this.stride; k++) record[k] = all[base + k];
       const index = this.faceRecord[0];
       this.faceMessage.index = index;
       this.faceMessage.time = index * 0.04;
@@ -233,8 +277,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   fail(err, where) {
     if (this.failed) return;
     this.failed = true;
-    const message = err instanceof Error ? `${err.name}: ${err.message}` : String(err);
-    this.port.postMessage({ type: 'error', where, message, stack: err?.stack ?? '' });
+    // The engine objects are left to their finalizers: free() on the one that panicked would
+    // trap again (it stays borrowed), the finalizer path only drops the reference.
+    this.port.postMessage({ type: 'error', where, message: describe(err), stack: err?.stack ?? '' });
   }
 }
 
