@@ -145,6 +145,11 @@ pub fn decode_bytes(bytes: &[u8], hint_extension: Option<&str>) -> Result<Audio,
             Err(HoundFailure::Declined(reason)) => decode_with_symphonia(bytes, Some("wav"))
                 .map_err(|e| match e {
                     AudioError::NotAudio => AudioError::Malformed(reason),
+                    #[cfg(target_arch = "wasm32")]
+                    AudioError::Unsupported(_) => AudioError::Unsupported(format!(
+                        "{} WAV is decoded natively only, not in WebAssembly",
+                        layout.as_ref().map_or("this", WavLayout::encoding)
+                    )),
                     other => other,
                 }),
         };
@@ -170,6 +175,18 @@ struct WavLayout {
 }
 
 impl WavLayout {
+    /// The sample encoding, as people name it.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+    fn encoding(&self) -> &'static str {
+        match self.format_tag {
+            1 => "integer PCM",
+            3 => "IEEE float",
+            6 => "A-law",
+            7 => "mu-law",
+            _ => "this encoding of",
+        }
+    }
+
     /// Writers that stream to a pipe cannot seek back, and leave the length 0 or 0xFFFFFFFF.
     fn length_unknown(&self) -> bool {
         matches!(self.data, Some((_, 0)) | Some((_, u32::MAX)))
