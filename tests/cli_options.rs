@@ -180,6 +180,9 @@ fn unparsable_eval_smoothing_values_are_refused_by_name() {
         ("--soft", "nan", "is not a finite number"),
         ("--voiced-min", "0", "is outside 1..=4"),
         ("--threshold-offset", "inf", "is not a finite number"),
+        ("--conditions", "bogus", "condition 'bogus'"),
+        ("--conditions-out", "table.json", "--conditions"),
+        ("--condition-seed", "3", "--conditions"),
     ] {
         let run = eval(corpus.path(), &model, &[flag, value]);
         assert_refused(&run, &[flag, needle]);
