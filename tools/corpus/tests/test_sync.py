@@ -52,3 +52,25 @@ def test_mouth_two_frames_late_is_caught(tmp_path):
 def test_one_frame_early_mouth_is_caught(tmp_path):
     r = sync.check(*_write_clip(tmp_path, _syllables(seed=5), shift_frames=-1))
     assert r.lag_frames == -1
+
+
+def test_small_runs_allow_the_content_misses_chance_gives():
+    # 18 of 450 clips of a correct corpus miss lag 0 by content: 1 in 4 happens 15 % of the time.
+    assert sync.allowed_misses(4) == 1
+    assert sync.allowed_misses(20) == 3
+    assert sync.allowed_misses(450) == 45
+    first_try = sync.corpus_verdict([-0.3, -0.3, -40.0, 1.0])
+    assert first_try.ok and first_try.allowed_misses == 1
+    assert not sync.corpus_verdict([-0.3, -41.0, -40.0, 1.0]).ok
+
+
+def test_an_offset_corpus_fails_on_its_median_at_any_size():
+    # A 1-frame shift of every track moves the lags by about 27 ms (docs/articulatory-corpus.md).
+    shifted = [27.0 + d for d in (-12.0, -5.0, 0.0, 4.0, 9.0, -2.0)]
+    verdict = sync.corpus_verdict(shifted[:4])
+    assert not verdict.median_ok and not verdict.ok
+    assert not sync.corpus_verdict(shifted).ok
+    # One or two clips: the median is the clips' own lag, so a miss cannot pass.
+    assert not sync.corpus_verdict([-40.0]).ok
+    assert not sync.corpus_verdict([0.0, -40.0]).ok
+    assert sync.corpus_verdict([2.0]).ok

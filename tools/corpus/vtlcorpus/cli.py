@@ -17,12 +17,6 @@ REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_OUT = REPO_ROOT / "corpora" / "vtl"
 
 _worker = None
-# A whole-corpus offset shows in the median lag: a 1-frame shift moves it by ~27 ms, while the
-# per-clip lags of a correct corpus scatter by a few ms around 0.
-MEDIAN_LAG_LIMIT_MS = 10.0
-# Some clips miss lag 0 by content, not by offset (tongue closures with open lips, nasal murmur
-# behind closed lips): they are listed in the manifest; the check fails when they exceed this share.
-MAX_CLIP_FAIL_SHARE = 0.10
 
 
 def _init_worker(out: str, iod_cm: float) -> None:
@@ -165,6 +159,7 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
     runs = prev.get("runs", [])
     if run_info:
         runs.append({**run_info, "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    verdict = sync.corpus_verdict(lags)
     ctx = mp.get_context("spawn")
     with ctx.Pool(1, initializer=_init_worker, initargs=(str(out), args.iod_cm)) as pool:
         versions = pool.apply(_versions)
@@ -193,9 +188,12 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
                        "failed": [f"{c}: {l:+.1f} ms" for c, l in fails],
                        "lag_ms_p5_p50_p95": [round(float(v), 1) for v in np.percentile(lags, [5, 50, 95])] if lags else [],
                        "lag_ms_mean": round(float(np.mean(lags)), 2) if lags else None,
-                       "corpus_median_within_ms": MEDIAN_LAG_LIMIT_MS,
-                       "corpus_median_ok": bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS,
-                       "max_clip_fail_share": MAX_CLIP_FAIL_SHARE},
+                       "corpus_median_within_ms": sync.MEDIAN_LAG_LIMIT_MS,
+                       "corpus_median_ok": verdict.median_ok,
+                       "max_clip_fail_share": sync.MAX_CLIP_FAIL_SHARE,
+                       "content_miss_rate": round(sync.CONTENT_MISS_RATE, 4),
+                       "clip_fails_allowed": verdict.allowed_misses,
+                       "passed_corpus": verdict.ok},
         "mouth_ranges_iod": lips,
         "runs": runs,
         "files_sha256": {f"{s.id}.{ext}": json.loads((out / "meta" / f"{s.id}.json").read_text())["sha256"][f"{s.id}.{ext}"]
@@ -209,16 +207,13 @@ def finalize(out: Path, plan, args, run_info: dict | None = None) -> int:
     if lags:
         p5, p50, p95 = np.percentile(lags, [5, 50, 95])
         print(f"sync check: {len(done) - len(fails)}/{len(done)} clips at lag 0 frames; lag ms p5/p50/p95 "
-              f"{p5:+.1f}/{p50:+.1f}/{p95:+.1f}" + (f"; FAILED {fails[:20]}" if fails else ""))
+              f"{p5:+.1f}/{p50:+.1f}/{p95:+.1f}" + (f"; off lag 0: {fails[:20]}" if fails else ""))
     print(f"corpus: {len(done)}/{len(plan)} clips, {total:.1f} min; " + ", ".join(f"{k} {v['clips']} clips {v['minutes']:.1f} min" for k, v in sorted(by.items())))
     print(f"manifest: {mpath}")
-    median_ok = bool(lags) and abs(float(np.median(lags))) <= MEDIAN_LAG_LIMIT_MS
-    share_ok = len(fails) <= MAX_CLIP_FAIL_SHARE * max(len(done), 1)
-    if not median_ok:
-        print(f"sync check FAILED for the corpus: median lag beyond +-{MEDIAN_LAG_LIMIT_MS} ms")
-    if not share_ok:
-        print(f"sync check FAILED: {len(fails)} clips off lag 0, more than {MAX_CLIP_FAIL_SHARE:.0%}")
-    return 0 if median_ok and share_ok else 1
+    for line in verdict.lines:
+        print(f"sync check: {line}")
+    print("sync check " + ("passed" if verdict.ok else "FAILED"))
+    return 0 if verdict.ok else 1
 
 
 def main(argv=None) -> int:

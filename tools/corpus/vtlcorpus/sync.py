@@ -24,6 +24,18 @@ MAX_LAG_S = 0.12
 INNER = [60, 61, 62, 63, 64, 65, 66, 67]
 
 
+# Corpus verdict. A whole-corpus offset shows in the median lag: a 1-frame shift moves it by
+# ~27 ms, while the per-clip lags of a correct corpus scatter by a few ms around 0.
+MEDIAN_LAG_LIMIT_MS = 10.0
+# Some clips miss lag 0 by content, not by offset (tongue closures with open lips, nasal murmur
+# behind closed lips): 18 of the 450 clips of the full corpus (4 %). More misses than chance
+# allows at that rate, or more than 10 % of a large corpus, fail the check.
+CONTENT_MISS_RATE = 18 / 450
+MAX_CLIP_FAIL_SHARE = 0.10
+# Misses that chance alone exceeds with at most this probability are allowed.
+MISS_ALLOWANCE_QUANTILE = 0.99
+
+
 class SyncCheckError(ValueError):
     """A clip's files could not be read for the sync check."""
 
@@ -126,3 +138,42 @@ def check(wav_path: Path, csv_path: Path) -> SyncResult:
     mouth = mouth_series(track)
     rate, x = _read_wav(wav_path, len(mouth))
     return lag_of(mouth, x, rate)
+
+
+def allowed_misses(n_clips: int) -> int:
+    """Clips that may miss lag 0 in a correct corpus of `n_clips`: the 99th percentile of the
+    content misses (binomial at CONTENT_MISS_RATE), or 10 % of the clips, whichever is more.
+    A 4-clip first try may so have 1 miss (chance: 15 %), the full 450 clips 45."""
+    from scipy.stats import binom
+
+    by_chance = int(binom.ppf(MISS_ALLOWANCE_QUANTILE, n_clips, CONTENT_MISS_RATE)) if n_clips else 0
+    return max(int(MAX_CLIP_FAIL_SHARE * n_clips), by_chance)
+
+
+@dataclass
+class CorpusVerdict:
+    """The corpus-level sync verdict and the lines that explain it."""
+
+    ok: bool
+    median_ok: bool
+    misses_ok: bool
+    allowed_misses: int
+    lines: list[str]
+
+
+def corpus_verdict(lags_ms: list[float]) -> CorpusVerdict:
+    """Passes when the median lag is within MEDIAN_LAG_LIMIT_MS and no more clips miss lag 0 than
+    allowed_misses. With one or two clips the median is the clips' own lag, so there any miss
+    fails: a single clip cannot tell content from an offset."""
+    n = len(lags_ms)
+    misses = sum(1 for lag in lags_ms if round(lag / (FRAME_S * 1000)) != 0)
+    allowed = allowed_misses(n)
+    median = float(np.median(lags_ms)) if n else float("nan")
+    median_ok = n > 0 and abs(median) <= MEDIAN_LAG_LIMIT_MS
+    misses_ok = misses <= allowed
+    lines = [
+        f"median lag {median:+.1f} ms (limit +-{MEDIAN_LAG_LIMIT_MS:.0f} ms): " + ("ok" if median_ok else "FAILED, the corpus is offset"),
+        f"{misses} of {n} clips off lag 0, {allowed} allowed (content misses {CONTENT_MISS_RATE:.0%} of a correct "
+        f"corpus, 99th percentile for {n} clips, at least {MAX_CLIP_FAIL_SHARE:.0%}): " + ("ok" if misses_ok else "FAILED"),
+    ]
+    return CorpusVerdict(median_ok and misses_ok, median_ok, misses_ok, allowed, lines)
