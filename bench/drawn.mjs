@@ -12,11 +12,12 @@
 // - the worklet's time per 40 ms of audio while the page draws, from the page's statistics, and
 //   the audio thread's CPU time from /proc (scheduler nanoseconds, a clock that resolves it).
 import { spawnSync } from 'node:child_process';
-import { copyFileSync, existsSync, mkdirSync, readFileSync, readdirSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { basename, join } from 'node:path';
 import { startAppServer } from './serve.mjs';
 import { piecewiseAlignment, readWav, shiftedTracks } from '../e2e/support/audio.mjs';
+import { AUDIO_THREAD, processesWith, threadCpuNs, threadsBelow } from '../e2e/support/threads.mjs';
 import {
   bestLag, drawnOnClocks, fileClock, interpolator, median, onsets, quantile, streamOrigin,
 } from './drawn-analysis.mjs';
@@ -63,66 +64,6 @@ function gridInput(corpus, work, clips, split) {
   return { wav, clips: ids, split, seconds: start, speaker: { times, heights } };
 }
 
-/** Processes whose command line contains `marker`. */
-function processesWith(marker) {
-  return readdirSync('/proc').filter((n) => /^\d+$/.test(n)).filter((n) => {
-    try {
-      return readFileSync(`/proc/${n}/cmdline`, 'utf8').includes(marker);
-    } catch {
-      return false;
-    }
-  }).map(Number);
-}
-
-/** Threads of the processes `roots` and below whose name matches `pattern`: [{pid, tid, comm}]. */
-function threadsBelow(roots, pattern) {
-  const children = new Map();
-  for (const name of readdirSync('/proc')) {
-    if (!/^\d+$/.test(name)) continue;
-    try {
-      const stat = readFileSync(`/proc/${name}/stat`, 'utf8');
-      const ppid = Number(stat.slice(stat.lastIndexOf(')') + 2).split(' ')[1]);
-      if (!children.has(ppid)) children.set(ppid, []);
-      children.get(ppid).push(Number(name));
-    } catch {
-      // The process ended while we looked.
-    }
-  }
-  const out = [];
-  const queue = [...roots];
-  const seen = new Set();
-  while (queue.length) {
-    const pid = queue.shift();
-    if (seen.has(pid)) continue;
-    seen.add(pid);
-    queue.push(...(children.get(pid) ?? []));
-    let tids = [];
-    try {
-      tids = readdirSync(`/proc/${pid}/task`);
-    } catch {
-      continue;
-    }
-    for (const tid of tids) {
-      try {
-        const comm = readFileSync(`/proc/${pid}/task/${tid}/comm`, 'utf8').trim();
-        if (pattern.test(comm)) out.push({ pid, tid: Number(tid), comm });
-      } catch {
-        // The thread ended.
-      }
-    }
-  }
-  return out;
-}
-
-/** Nanoseconds a thread has run on a CPU (/proc/<pid>/task/<tid>/schedstat, first field). */
-function threadCpuNs({ pid, tid }) {
-  try {
-    return Number(readFileSync(`/proc/${pid}/task/${tid}/schedstat`, 'utf8').split(' ')[0]);
-  } catch {
-    return NaN;
-  }
-}
-
 /** Headless Chromium with `wav` as its microphone on the demo page (`webDir`, models from
  * `modelDir`); `body(page)` measures. */
 async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
@@ -146,10 +87,10 @@ async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
   }
 }
 
-/** The page's audio threads: Chromium runs an AudioWorklet on an "AudioWorkerThread" (names are
- * cut to 15 characters); its processes carry the fake microphone's path on their command line. */
+/** The page's audio threads (Chromium's processes carry the fake microphone's path on their
+ * command line). */
 function audioThreadsOf(wav) {
-  return threadsBelow(processesWith(wav), /^AudioWorkerThre/);
+  return threadsBelow(processesWith(wav), AUDIO_THREAD);
 }
 
 /** CPU ms per 40 ms of audio of each thread between two readings. */
@@ -168,7 +109,7 @@ function session({ work, wav, seconds, query, modelDir = join(work, 'models'), r
     await page.evaluate(() => window.lipsync.recordDrawn());
     await page.click('#mic-button');
     await page.waitForFunction(() => window.lipsync.levels().length > 10, null, { timeout: 20_000 });
-    if (replay) await startReplay(page, basename(wav), seconds);
+    const replayed = replay ? replayProcessor(page, wav).catch((err) => ({ error: err.message })) : null;
     const audioThreads = audioThreadsOf(wav);
     const cpuStart = audioThreads.map(threadCpuNs);
     const startAudio = await page.evaluate(() => window.lipsync.levels().length / 100);
@@ -202,18 +143,21 @@ function session({ work, wav, seconds, query, modelDir = join(work, 'models'), r
       frames: window.lipsync.frames,
     }));
     const streamSeconds = audio - startAudio;
-    const replayed = replay ? await (await page.waitForFunction(() => window.benchReplay, null, { timeout: 60_000 })).jsonValue() : null;
-    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed, ...end };
+    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed: await replayed, ...end };
   });
 }
 
+/** Seconds of audio each replay phase runs. */
+const REPLAY_SECONDS = 8;
+
 /**
- * Starts bench/web/processor-replay.js in the page: the page's own worklet processor, fed `wav`
- * (served from bench/.work) quantum by quantum at the real-time pace for `seconds`, timed with
- * performance.now(); the result lands in window.benchReplay.
+ * Runs bench/web/processor-replay.js in the page while it draws: the page's own worklet
+ * processor fed `wav` (served from bench/.work) quantum by quantum, phase by phase ('paced',
+ * 'silent', 'pacing', 'tight'), with the Worker thread's CPU time read from the kernel around
+ * each phase.
  */
-function startReplay(page, wavName, seconds) {
-  return page.evaluate(async ({ wavName, seconds }) => {
+async function replayProcessor(page, wav) {
+  await page.evaluate(async (wavName) => {
     const [module, model, bytes] = await Promise.all([
       WebAssembly.compileStreaming(fetch('/pkg/lipsync_hmm_bg.wasm')),
       fetch('/models/default.lsm').then((r) => r.arrayBuffer()).then((b) => new Uint8Array(b)),
@@ -226,15 +170,32 @@ function startReplay(page, wavName, seconds) {
     for (let i = 0; i < samples.length; i++) samples[i] = view.getInt16(44 + 2 * i, true) / 32768;
     const worker = new Worker('/bench/processor-replay.js', { type: 'module' });
     const channel = new MessageChannel();
-    let messages = 0;
-    channel.port2.onmessage = () => messages++;
-    window.benchReplay = null;
-    worker.onmessage = ({ data }) => {
-      window.benchReplay = data.error ? { error: data.error } : { ...data.result, messages, rate };
-      worker.terminate();
-    };
-    worker.postMessage({ cmd: 'run', module, model, samples, rate, seconds, port: channel.port1 }, [channel.port1]);
-  }, { wavName, seconds });
+    const replay = { worker, rate, messages: 0 };
+    channel.port2.onmessage = () => replay.messages++;
+    replay.ask = (message, transfer = []) => new Promise((resolve, reject) => {
+      worker.onmessage = ({ data }) => (data.error ? reject(new Error(data.error)) : resolve(data.result));
+      worker.postMessage(message, transfer);
+    });
+    window.benchReplay = replay;
+    await replay.ask({ cmd: 'init', module, model, samples, rate, port: channel.port1 }, [channel.port1]);
+  }, basename(wav));
+  const workerThreads = () => threadsBelow(processesWith(wav), /^DedicatedWorker/);
+  const phases = {};
+  for (const name of ['paced', 'silent', 'pacing', 'tight']) {
+    const threads = workerThreads();
+    const before = threads.map(threadCpuNs);
+    const messagesBefore = await page.evaluate(() => window.benchReplay.messages);
+    const result = await page.evaluate(({ name, seconds }) => window.benchReplay.ask({ cmd: 'phase', name, seconds }), { name, seconds: REPLAY_SECONDS });
+    const after = threads.map(threadCpuNs);
+    const messages = (await page.evaluate(() => window.benchReplay.messages)) - messagesBefore;
+    const cpuMs = after.reduce((sum, t, k) => sum + (t - before[k]) / 1e6, 0);
+    phases[name] = { ...result, cpuMsPer40: cpuMs / (REPLAY_SECONDS / 0.04), messagesPerSecond: messages / REPLAY_SECONDS };
+  }
+  const rate = await page.evaluate(() => {
+    window.benchReplay.worker.terminate();
+    return window.benchReplay.rate;
+  });
+  return { rate, seconds: REPLAY_SECONDS, phases };
 }
 
 /**

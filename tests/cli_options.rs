@@ -255,6 +255,11 @@ fn unknown_keys_in_train_settings_are_refused() {
         r#"{"refine": {"lambda": 1.0, "componets": 4}}"#,
     );
     assert_refused(&run, &["unknown field `componets`"]);
+    let (run, _) = train_with_settings(
+        "cli-settings-augment",
+        r#"{"augment": {"copies": 1, "pich": {"probability": 0.5, "range": [-100, 100]}}}"#,
+    );
+    assert_refused(&run, &["unknown field `pich`"]);
 }
 
 #[test]

@@ -4,10 +4,9 @@
 
 import {
   compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, FALLBACK_SAMPLE_RATE,
-  isWav, loadModel, OfflineSynthesizer, SampleRateError, SHAPE_LENGTH,
+  isWav, LiveTrack, loadModel, OfflineSynthesizer, SampleRateError, SHAPE_LENGTH, StreamClock,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
-import { LiveTrack, StreamClock } from './live-track.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
 import { drawTrackPlot } from './plot.js';
 
@@ -303,6 +302,7 @@ async function toggleMic() {
     mic = { stream, source };
     track.reset();
     resetLive();
+    debug.liveFaces = [];
     shapeOverride = null;
     debug.state = 'mic';
     calibrationSkipped = false;
