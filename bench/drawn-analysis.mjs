@@ -142,8 +142,9 @@ export function onsets(trace, bursts) {
 
 /**
  * Stream time -> file time from the page's 10 ms levels aligned to the looping input file
- * (`piecewiseAlignment` windows: level k + shift ms is file time). Returns a function of stream
- * seconds giving file seconds (modulo the loop), or NaN where no window aligned.
+ * window by window (`piecewiseAlignment`: level k + shift ms is file time; the fake microphone
+ * drops or repeats a few ms under load, so one offset and drift would not do). Returns a function
+ * of stream seconds giving file seconds (modulo the loop), or NaN before the first aligned window.
  */
 export function fileClock(alignment, loopSeconds) {
   const windows = alignment.windows.filter((w) => w.shiftMs !== null);
