@@ -4,7 +4,7 @@
 // Clocks, all in seconds of the stream (the audio the worklet has consumed since the microphone
 // started; stream time 0 entered the worklet at context time `origin`):
 // - audible: AudioContext.getOutputTimestamp() maps an animation frame's time onto the context
-//   time being heard, minus the origin (the issue's "audio clock");
+//   time being heard, minus the origin (the "audio clock" of the targets);
 // - render: the page's own estimate of how much audio the worklet has consumed (StreamClock),
 //   the clock the page draws by; it runs ahead of the audible clock by the output latency.
 

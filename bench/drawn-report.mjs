@@ -24,7 +24,7 @@ export function drawnLines(d) {
     const w = s?.worklet;
     if (!w) continue;
     const threads = (s.audioThreads ?? []).map((t) => `${t.comm} ${f(t.cpuMsPer40, 3)} ms`).join(', ') || 'not found';
-    lines.push(`worklet while drawing (${name}): ${f(w.meanMs, 3)} ms per 40 ms (mean of ${w.frames} frames, ${w.clock}), p99 ${f(w.p99Ms, 2)} ms${w.clockStepMs ? ' (1 ms clock: not resolved)' : ''}; whole session ${f(w.sessionMs, 3)} ms = meter and engine ${f(w.computeMs, 3)} + messages ${f(w.postMs, 3)}; audio thread CPU (schedstat): ${threads}`);
+    lines.push(`worklet while drawing (${name}): ${f(w.meanMs, 3)} ms per 40 ms (mean of ${w.frames} frames, ${w.clock}), p99 ${f(w.p99Ms, 2)} ms${w.clockStepMs ? ' (1 ms clock: not resolved)' : ''}; whole run ${f(w.sessionMs, 3)} ms = meter and engine ${f(w.computeMs, 3)} + messages ${f(w.postMs, 3)}; audio thread CPU (schedstat): ${threads}`);
   }
   const rp = d.grid?.processorReplay;
   if (rp?.phases) {

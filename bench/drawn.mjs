@@ -99,10 +99,10 @@ function threadCosts(threads, before, after, streamSeconds) {
 }
 
 /**
- * One microphone session of `seconds` (audio clock) on the demo page with `wav` as the fake
+ * One microphone run of `seconds` (audio clock) on the demo page with `wav` as the fake
  * microphone. Returns what the page recorded.
  */
-function session({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ...where }) {
+function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ...where }) {
   return withPage({ ...where, wav, modelDir }, async (page, url) => {
     await page.goto(`${url}/index.html${query}`);
     await page.waitForFunction(() => /Ready/.test(document.getElementById('status').textContent), null, { timeout: 30_000 });
@@ -330,11 +330,11 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   const bursts = { wav: join(work, 'aah_bursts48.wav'), bursts: inputs.aah.bursts };
   const burstSeconds = readWav(bursts.wav).samples.length / RATE;
   log(`drawn: "aah" bursts, ${burstSeconds.toFixed(1)} s through the page's microphone`);
-  out.aah = analyseSession(await session({ repo, work, pkgDir, webDir, wav: bursts.wav, seconds: burstSeconds + 1, query, log }), 'bursts', bursts);
+  out.aah = analyseSession(await pageRun({ repo, work, pkgDir, webDir, wav: bursts.wav, seconds: burstSeconds + 1, query, log }), 'bursts', bursts);
   if (existsSync(join(corpus, 'index.csv'))) {
     const grid = gridInput(corpus, work, quick ? 4 : GRID_CLIPS, split);
     log(`drawn: ${grid.clips.length} GRID ${split} clips, ${grid.seconds.toFixed(1)} s through the page's microphone`);
-    const played = await session({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true });
+    const played = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true });
     out.grid = analyseSession(played, 'speech', grid);
     out.grid.processorReplay = played.replayed;
   } else {
@@ -349,7 +349,7 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   const emptyModels = join(work, 'no-models');
   mkdirSync(emptyModels, { recursive: true });
   const graph = await graphOnly({ repo, pkgDir, webDir, modelDir: emptyModels, wav: control, seconds, log });
-  const meter = await session({ repo, work, pkgDir, webDir, wav: control, seconds, query, log, modelDir: emptyModels });
+  const meter = await pageRun({ repo, work, pkgDir, webDir, wav: control, seconds, query, log, modelDir: emptyModels });
   out.audioThread = {
     graphOnly: { sampleRate: graph.sampleRate, seconds: graph.seconds, cpuMsPer40: sumCpu(graph.threads) },
     meterOnly: { sampleRate: meter.sampleRate, seconds: meter.streamSeconds, cpuMsPer40: sumCpu(meter.threads), worklet: summariseStats(meter.stats) },
