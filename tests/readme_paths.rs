@@ -170,21 +170,22 @@ fn the_readme_is_a_short_guide() {
     assert!(lines < 150, "README.md has {lines} lines (at most 149)");
 }
 
-/// The documents speak of the project only: not of the work sessions that made it, nor of an
-/// issue tracker the repository does not contain.
+/// The documents (and the benchmark code, whose text ends up in printed tables) speak of the
+/// project only: not of the work sessions that made it, nor of an issue tracker the repository
+/// does not contain.
 #[test]
 fn the_docs_speak_of_the_project_only() {
-    let mut files = vec![
-        repo().join("README.md"),
-        repo().join("bench/README.md"),
-        repo().join("bench/report.mjs"),
-    ];
-    for entry in std::fs::read_dir(repo().join("docs")).expect("docs/ lists") {
-        let path = entry.expect("docs/ entry").path();
-        if path.extension().is_some_and(|e| e == "md") {
-            files.push(path);
-        }
-    }
+    let mut files = vec![repo().join("README.md")];
+    let listed = |dir: &str, exts: &[&str]| -> Vec<PathBuf> {
+        std::fs::read_dir(repo().join(dir))
+            .unwrap_or_else(|e| panic!("{dir}: {e}"))
+            .map(|entry| entry.expect("directory entry").path())
+            .filter(|p| p.extension().is_some_and(|e| exts.iter().any(|x| e == *x)))
+            .collect()
+    };
+    files.extend(listed("docs", &["md"]));
+    files.extend(listed("bench", &["md", "mjs"]));
+    files.extend(listed("bench/web", &["js", "html"]));
     let mut problems = Vec::new();
     for path in &files {
         let text = std::fs::read_to_string(path).expect("reads");
