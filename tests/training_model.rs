@@ -12,7 +12,9 @@ use lipsync_hmm::features::Normalisation;
 use lipsync_hmm::model::{from_bytes, to_bytes, Model, ModelError, FORMAT_VERSION};
 use lipsync_hmm::refine::{refine_shapes, RefineContext};
 use lipsync_hmm::smoothing::SmoothingSettings;
-use lipsync_hmm::training::{train, RefineSettings, SilentProgress, TrainSettings};
+use lipsync_hmm::training::{
+    train, AugmentSettings, RefineSettings, SilentProgress, TrainSettings,
+};
 use std::f32::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -232,6 +234,34 @@ fn training_is_deterministic() {
     let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
     let (again, _) = train(&clips, "synthetic", &settings(), &SilentProgress).unwrap();
     assert_eq!(to_bytes(&again, true).unwrap(), f.bytes);
+}
+
+#[test]
+fn augmented_training_is_reproducible_from_its_seed_and_recorded_in_the_model() {
+    let f = fixture();
+    let corpus = open_corpus(&f.dir).unwrap();
+    let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
+    let augmented = |seed: u64| TrainSettings {
+        augment: Some(AugmentSettings {
+            copies: 1,
+            seed,
+            ..AugmentSettings::default()
+        }),
+        ..settings()
+    };
+    let (model, summary) = train(&clips, "synthetic", &augmented(5), &SilentProgress).unwrap();
+    assert_eq!(summary.clips, 2 * clips.len());
+    let bytes = to_bytes(&model, true).unwrap();
+    let (again, _) = train(&clips, "synthetic", &augmented(5), &SilentProgress).unwrap();
+    assert_eq!(to_bytes(&again, true).unwrap(), bytes);
+    let (other, _) = train(&clips, "synthetic", &augmented(6), &SilentProgress).unwrap();
+    assert_ne!(to_bytes(&other, true).unwrap(), bytes);
+    assert_ne!(bytes, f.bytes);
+    // The recipe travels with the model.
+    let loaded = from_bytes(&bytes).unwrap();
+    let stored: TrainSettings = serde_json::from_str(&loaded.provenance.settings_json).unwrap();
+    assert_eq!(stored.augment, augmented(5).augment);
+    assert!(loaded.provenance.corpus.contains("1 augmented copies"), "{}", loaded.provenance.corpus);
 }
 
 #[test]
