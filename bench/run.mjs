@@ -14,14 +14,16 @@
 // --only frontend
 //           feature extraction only (native, wasm in Node, wasm in a Chromium Worker): updates
 //           just the `frontEnd` section of the --out file and prints that table (a few minutes)
+// --only package
+//           the npm package's size only (`npm pack`): updates `sizes.package` of the --out file
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
 // (git-ignored); the wlipsync profile is copied there from ../shared/peers.
 import { spawnSync } from 'node:child_process';
-import { copyFileSync, existsSync, mkdirSync, readFileSync, statSync, writeFileSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, readdirSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { gzipSync } from 'node:zlib';
+import { gunzipSync, gzipSync } from 'node:zlib';
 import { startServer } from './serve.mjs';
 import { analyseLatency } from './latency.mjs';
 import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
@@ -41,7 +43,7 @@ function parseArgs(argv) {
     else if (a === '--out') o.out = resolve(argv[++i]);
     else if (a === '--only') {
       o.only = argv[++i];
-      if (o.only !== 'frontend') throw new Error(`--only ${o.only}: only 'frontend' is supported`);
+      if (!['frontend', 'package'].includes(o.only)) throw new Error(`--only ${o.only}: 'frontend' or 'package'`);
     }
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
@@ -201,6 +203,23 @@ function sizes(opts) {
     out.modelBytes = model.length;
     out.modelGzipBytes = gzipSync(model, { level: 9 }).length;
   }
+  out.package = packageSize();
+  return out;
+}
+
+/** The npm package as `npm pack` makes it (prepack builds web/pkg): the gzipped tarball. */
+function packageSize() {
+  step('npm package (npm pack)');
+  const dir = join(work, 'pack');
+  rmSync(dir, { recursive: true, force: true });
+  mkdirSync(dir, { recursive: true });
+  run('npm', ['pack', '--pack-destination', dir], { capture: true });
+  const file = readdirSync(dir).find((f) => f.endsWith('.tgz'));
+  const tarball = readFileSync(join(dir, file));
+  const model = statSync(join(repo, 'models/default.lsm')).size;
+  const out = { file, tarballGzipBytes: tarball.length, tarBytes: gunzipSync(tarball).length, modelBytes: model };
+  console.log(`package ${file}: ${(out.tarballGzipBytes / 1000).toFixed(0)} KB gzipped, ${(out.tarBytes / 1000).toFixed(0)} KB unpacked (model ${(model / 1000).toFixed(0)} KB)`);
+  rmSync(dir, { recursive: true, force: true });
   return out;
 }
 
@@ -296,6 +315,13 @@ async function main() {
   if (opts.only === 'frontend') {
     if (!haveModel) console.log(`no model at ${opts.model}: the front end runs with its default configuration`);
     return frontEndOnly(opts, haveModel);
+  }
+  if (opts.only === 'package') {
+    const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
+    results.sizes = { ...results.sizes, package: { ...packageSize(), measuredAt: new Date().toISOString() } };
+    writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}
+`);
+    return;
   }
   if (!haveModel) {
     console.log(`no model at ${opts.model}: pass --model PATH or set LIPSYNC_MODEL (a GRID-trained model is made by 'lipsync train'); only the front end and the sizes are measured`);

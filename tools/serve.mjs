@@ -1,8 +1,9 @@
 #!/usr/bin/env node
-// Zero-dependency static server for the demo: web/ at /, models/ at /models/.
+// Zero-dependency static server for the demo: web/ at /, models/ at /models/ (or, with --root,
+// one folder at /, e.g. an app with the npm package installed).
 // Binds to loopback only. Serves .wasm as application/wasm so the page can compile it streaming.
 //
-// Usage: node tools/serve.mjs [--port 8080] [--host 127.0.0.1]
+// Usage: node tools/serve.mjs [--port 8080] [--host 127.0.0.1] [--root DIR]
 
 import { createServer } from 'node:http';
 import { createReadStream } from 'node:fs';
@@ -13,7 +14,7 @@ import { fileURLToPath } from 'node:url';
 const repoRoot = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 
 /** URL prefix -> folder; the longest matching prefix wins. */
-const mounts = [
+let mounts = [
   { prefix: '/models/', dir: join(repoRoot, 'models') },
   { prefix: '/', dir: join(repoRoot, 'web') },
 ];
@@ -48,8 +49,11 @@ function parseArgs(argv) {
     } else if (arg === '--host' && value !== undefined) {
       opts.host = value;
       i++;
+    } else if (arg === '--root' && value !== undefined) {
+      opts.root = resolve(value);
+      i++;
     } else {
-      throw new Error(`unknown argument '${arg}' (expected --port N or --host ADDR)`);
+      throw new Error(`unknown argument '${arg}' (expected --port N, --host ADDR or --root DIR)`);
     }
   }
   if (!Number.isInteger(opts.port) || opts.port < 0 || opts.port > 65535) {
@@ -118,6 +122,7 @@ function main() {
   let opts;
   try {
     opts = parseArgs(process.argv.slice(2));
+    if (opts.root) mounts = [{ prefix: '/', dir: opts.root }];
   } catch (err) {
     console.error(`serve: ${err.message}`);
     process.exit(2);
@@ -140,7 +145,8 @@ function main() {
   server.listen(opts.port, opts.host, () => {
     const { port } = server.address();
     const host = opts.host.includes(':') ? `[${opts.host}]` : opts.host;
-    console.log(`lipsync-hmm demo: http://${host}:${port}/  (serving web/ and models/; Ctrl+C stops)`);
+    const served = opts.root ?? 'web/ and models/';
+    console.log(`lipsync-hmm demo: http://${host}:${port}/  (serving ${served}; Ctrl+C stops)`);
   });
   const stop = () => {
     server.close(() => process.exit(0));

@@ -9,6 +9,7 @@ import {
 import { NEUTRAL_SHAPE } from './face-shapes.js';
 import { LevelMeterView, LevelTrack, drawHistory, toDb, trackCanvasSize } from './meter.js';
 import { drawTrackPlot } from './plot.js';
+import { createAvatarPanel } from './avatar-panel.js';
 
 const HISTORY_FRAMES = 400; // 4 s of 10 ms levels under the meter
 /** The paper calibrates the means on a few seconds of the speaker's voice. */
@@ -30,6 +31,7 @@ const faceCtx = el.face.getContext('2d');
 const eyes = createEyes({ now: performance.now() });
 const track = new LevelTrack();
 const meterView = new LevelMeterView($('level-meter'), $('level-readout'));
+const avatarPanel = createAvatarPanel($('avatar-panel'));
 
 let shape = NEUTRAL_SHAPE;
 let shapeOverride = null;
@@ -367,6 +369,9 @@ function frame(now) {
     eyes.update(now);
     shape = currentShape(now);
     drawFace(faceCtx, shape, eyes);
+    // The weights of the very shape drawn, by the same Rust code as face.visemes etc.
+    const avatar = synthesizer?.avatar ?? lipSync?.avatar;
+    avatarPanel.update(avatar ? avatar.weigh(shape) : null);
     meterView.update(toDb(track.latest()), now);
     drawHistory(el.history, track.recent(HISTORY_FRAMES));
     if (file?.result) {

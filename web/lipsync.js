@@ -2,8 +2,10 @@
 // the face renderer, as ES modules. See docs/js-api.md.
 
 import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
+import { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS } from './avatar.js';
 
 export { createEyes, drawFace, SHAPE_LENGTH };
+export { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS };
 
 /** Seconds of audio one face covers (25 faces per second). */
 export const FACE_SECONDS = 0.04;
@@ -13,6 +15,8 @@ export const SOURCES = ['silence', 'sequence', 'state'];
 const HEADER = 7;
 
 const DEFAULT_WASM_URL = new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url);
+/** The model shipped with the package (served at /models/ next to the demo page). */
+export const DEFAULT_MODEL_URL = new URL('../models/default.lsm', import.meta.url);
 const modules = new Map();
 
 // The smallest module using a SIMD instruction (a function returning i32x4.splat(0)): the
@@ -52,6 +56,19 @@ export async function loadModel(url) {
   const response = await fetch(url);
   if (!response.ok) throw new Error(`could not load the model ${url}: HTTP ${response.status}`);
   return new Uint8Array(await response.arrayBuffer());
+}
+
+/**
+ * The .lsm bytes of a `model` option: bytes as given (Uint8Array, ArrayBuffer or another view),
+ * a URL or string fetched, `undefined` the default model, `null` none.
+ */
+export async function resolveModel(model) {
+  if (model === null) return null;
+  if (model === undefined) return loadModel(DEFAULT_MODEL_URL);
+  if (typeof model === 'string' || model instanceof URL) return loadModel(model);
+  if (model instanceof ArrayBuffer) return new Uint8Array(model);
+  if (ArrayBuffer.isView(model)) return new Uint8Array(model.buffer, model.byteOffset, model.byteLength);
+  throw new TypeError('model must be the .lsm bytes (Uint8Array or ArrayBuffer), a URL, null or undefined');
 }
 
 /** One face record (a Float32Array slice) as an object; `shape` is a copy of its 54 numbers. */
@@ -102,6 +119,7 @@ export class LipSyncNode {
       const face = faceFromRecord(data.record);
       face.contextTime = data.contextTime;
       face.calibration = data.calibration;
+      this.avatar?.attach([face]);
       this.onface(face);
     } else if (data.type === 'levels') {
       if (data.epoch === this.epoch) this.onlevels?.(data.first, data.levels, data.count);
@@ -153,7 +171,7 @@ export class LipSyncNode {
 export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, wasmModule } = {}) {
   const module = wasmModule ?? (await compileEngine());
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
-  const bytes = model ? new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength) : null;
+  const bytes = await resolveModel(model);
   const node = new AudioWorkletNode(audioContext, 'lipsync-processor', {
     numberOfInputs: 1,
     numberOfOutputs: 1,
@@ -175,6 +193,8 @@ export async function createLipSync(audioContext, { model, calibrateSeconds = 0,
     node.onprocessorerror = () => reject(new Error('audio worklet stopped with an uncaught error'));
   });
   const lipSync = new LipSyncNode(node, info);
+  /** Sets face.visemes, .blendshapes and .vrm (null without a model). */
+  lipSync.avatar = bytes ? await createAvatarMapper(bytes, module) : null;
   node.onprocessorerror = () => lipSync.onerror?.('audio worklet stopped with an uncaught error');
   return lipSync;
 }
@@ -183,8 +203,10 @@ export async function createLipSync(audioContext, { model, calibrateSeconds = 0,
 export class OfflineSynthesizer {
   /** Resolves when the model is parsed; rejects with the model's own message if it is bad. */
   static async create(model, wasmUrl = DEFAULT_WASM_URL) {
+    const source = await resolveModel(model);
+    if (!source) throw new TypeError('OfflineSynthesizer.create: a model is required');
     const worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
-    const bytes = new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength).slice();
+    const bytes = source.slice();
     const ready = new Promise((resolve, reject) => {
       worker.onmessage = ({ data }) => {
         if (data.type === 'ready') resolve(data);
@@ -194,7 +216,9 @@ export class OfflineSynthesizer {
       worker.postMessage({ type: 'init', wasmUrl: String(wasmUrl), model: bytes }, [bytes.buffer]);
     });
     try {
-      return new OfflineSynthesizer(worker, await ready);
+      const synthesizer = new OfflineSynthesizer(worker, await ready);
+      synthesizer.avatar = await createAvatarMapper(source, await compileEngine(wasmUrl));
+      return synthesizer;
     } catch (err) {
       worker.terminate();
       throw err;
@@ -258,6 +282,7 @@ export class OfflineSynthesizer {
       duration = samples.length / sampleRate;
     }
     const faces = facesFromTrack(result.faces, result.stride);
+    this.avatar.attach(faces);
     duration ??= faces.length * FACE_SECONDS;
     return { faces, track: result.faces, stride: result.stride, csv: result.csv, ms: result.ms, duration, decoder };
   }
@@ -269,15 +294,25 @@ export class OfflineSynthesizer {
 
 const synthesizers = new WeakMap();
 
+const synthesizersByUrl = new Map();
+const defaultModelKey = {};
+
 /**
- * One-call offline synthesis: `options.model` is the .lsm bytes (a worker per model object is
- * kept and reused). Other options as OfflineSynthesizer.synthesizeFile.
+ * One-call offline synthesis: `options.model` is the .lsm bytes or URL (default: the packaged
+ * model); a worker per model object is kept and reused. Other options as
+ * OfflineSynthesizer.synthesizeFile.
  */
 export async function synthesizeFile(arrayBuffer, options = {}) {
   const { model } = options;
-  if (!model) throw new TypeError('synthesizeFile: options.model (the .lsm bytes) is required');
-  if (!synthesizers.has(model)) synthesizers.set(model, OfflineSynthesizer.create(model));
-  const synthesizer = await synthesizers.get(model);
+  if (model === null) throw new TypeError('synthesizeFile: options.model is null (omit it for the default model)');
+  const key = model ?? defaultModelKey;
+  const cache = typeof key === 'string' ? synthesizersByUrl : synthesizers;
+  if (!cache.has(key)) {
+    const created = OfflineSynthesizer.create(model);
+    created.catch(() => cache.delete(key));
+    cache.set(key, created);
+  }
+  const synthesizer = await cache.get(key);
   return synthesizer.synthesizeFile(arrayBuffer, options);
 }
 

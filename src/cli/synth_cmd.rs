@@ -6,7 +6,10 @@ use crate::decoding::{
     run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
 };
 use crate::features::Normalisation;
-use crate::output::{mouth_cues, to_csv, to_json, to_rhubarb_json, to_rhubarb_tsv, ShapeStats};
+use crate::output::{
+    avatar_rig, mouth_cues, to_avatar_csv, to_avatar_json, to_csv, to_json, to_rhubarb_json,
+    to_rhubarb_tsv, AvatarKind, ShapeStats,
+};
 use crate::smoothing::SmoothingSettings;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -25,6 +28,12 @@ enum Format {
     Rhubarb,
     /// Rhubarb Lip Sync TSV mouth cues.
     RhubarbTsv,
+    /// The 15 Oculus/Meta viseme weights per face (JSON for a .json --out, else CSV).
+    Visemes,
+    /// ARKit mouth and jaw blend shapes per face (JSON for a .json --out, else CSV).
+    Blendshapes,
+    /// VRM 1.0 mouth expressions per face (JSON for a .json --out, else CSV).
+    Vrm,
 }
 
 /// Arguments of `lipsync synth`.
@@ -137,6 +146,27 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
     }
 }
 
+fn out_is_json(args: &SynthArgs) -> bool {
+    args.out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+}
+
+/// The avatar track of `frames` in the weights `kind`, JSON or CSV by the --out extension.
+fn avatar_text(
+    args: &SynthArgs,
+    frames: &[FaceFrame],
+    kind: AvatarKind,
+) -> Result<String, CliError> {
+    let rig = avatar_rig(&read_model(&args.model)?);
+    Ok(if out_is_json(args) {
+        to_avatar_json(frames, &rig, kind)
+    } else {
+        to_avatar_csv(frames, &rig, kind)
+    })
+}
+
 pub fn run(args: SynthArgs) -> Result<(), CliError> {
     let format = args.format.unwrap_or_else(|| {
         match args
@@ -164,6 +194,9 @@ pub fn run(args: SynthArgs) -> Result<(), CliError> {
                 to_rhubarb_tsv(&cues)
             }
         }
+        Format::Visemes => avatar_text(&args, &frames, AvatarKind::Visemes)?,
+        Format::Blendshapes => avatar_text(&args, &frames, AvatarKind::Blendshapes)?,
+        Format::Vrm => avatar_text(&args, &frames, AvatarKind::Vrm)?,
     };
     std::fs::write(&args.out, text).map_err(|e| CliError::at(&args.out, e))?;
     let voiced = frames

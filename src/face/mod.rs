@@ -4,6 +4,8 @@
 //! mouth 48-67 (outer lip 48-59, inner lip 60-67) followed by the jaw around the chin 5-11.
 //! Coordinates: x to the right, y down, unit = distance between the outer eye corners.
 
+pub mod avatar;
+
 use serde::{Deserialize, Serialize};
 
 /// Face frames per second (PAL video, as in the paper).

@@ -1,7 +1,12 @@
 //! Writing face tracks: CSV (the corpus columns plus synthesis columns), JSON, and Rhubarb Lip
-//! Sync mouth cues (JSON and TSV).
+//! Sync mouth cues (JSON and TSV), and avatar weights (visemes, ARKit blend shapes, VRM).
 
+mod avatar;
 mod rhubarb;
+
+#[cfg(not(target_arch = "wasm32"))]
+pub use avatar::to_avatar_json;
+pub use avatar::{avatar_rig, to_avatar_csv, AvatarKind};
 
 #[cfg(not(target_arch = "wasm32"))]
 pub use rhubarb::to_rhubarb_json;

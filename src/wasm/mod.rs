@@ -9,6 +9,7 @@
 //! The module compiles natively too (wasm-bindgen generates inert stubs there), so native lints
 //! and tests cover it; only the JavaScript error values need a real wasm host.
 
+pub mod avatar;
 pub mod engine;
 pub mod features;
 

@@ -35,6 +35,7 @@ wasm_browser_tests() {
 
 run_step "Tools" bash tools/setup/ensure.sh test
 run_step "rustfmt (cargo fmt --all fixes it)" cargo fmt --all -- --check
+run_step "TypeScript declarations (tsc)" npx tsc -p tests/types
 run_step "clippy (native)" cargo clippy --all-targets -- -D warnings
 if [ "${#wasm_test_args[@]}" -gt 0 ]; then
   run_step "clippy (wasm32)" cargo clippy --target wasm32-unknown-unknown --lib "${wasm_test_args[@]}" -- -D warnings

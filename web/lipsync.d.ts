@@ -1,0 +1,222 @@
+// TypeScript declarations of lipsync-hmm's public API (web/lipsync.js). See docs/js-api.md and
+// docs/avatars.md.
+
+/** Numbers in a face shape: 27 iBUG-68 points (48..67, then 5..11) as interleaved (x, y). */
+export const SHAPE_LENGTH: 54;
+/** Seconds of audio one face covers (25 faces per second). */
+export const FACE_SECONDS: 0.04;
+/** Names of the `source` numbers of a face record. */
+export const SOURCES: readonly ['silence', 'sequence', 'state'];
+/** The model shipped with the package, resolved relative to the module. */
+export const DEFAULT_MODEL_URL: URL;
+
+/** The 15 Oculus/Meta visemes, in order. */
+export const VISEMES: readonly VisemeName[];
+/** The ARKit blend shapes a 2D mouth and jaw determine, in order. */
+export const BLENDSHAPES: readonly BlendshapeName[];
+/** The five VRM 1.0 mouth expressions, in order. */
+export const VRM_EXPRESSIONS: readonly VrmExpressionName[];
+
+export type VisemeName =
+  | 'sil' | 'PP' | 'FF' | 'TH' | 'DD' | 'kk' | 'CH' | 'SS' | 'nn' | 'RR' | 'aa' | 'E' | 'I' | 'O' | 'U';
+export type BlendshapeName =
+  | 'jawOpen' | 'mouthClose' | 'mouthFunnel' | 'mouthPucker'
+  | 'mouthStretchLeft' | 'mouthStretchRight' | 'mouthSmileLeft' | 'mouthSmileRight'
+  | 'mouthLowerDownLeft' | 'mouthLowerDownRight' | 'mouthUpperUpLeft' | 'mouthUpperUpRight'
+  | 'mouthRollLower' | 'mouthRollUpper';
+export type VrmExpressionName = 'aa' | 'ih' | 'ou' | 'ee' | 'oh';
+
+/** Viseme weights, each 0..1, summing to 1. */
+export type Visemes = Record<VisemeName, number>;
+/** ARKit blend-shape weights, each 0..1 (Left equals Right). */
+export type Blendshapes = Record<BlendshapeName, number>;
+/** VRM expression weights, each 0..1, summing to at most 1. */
+export type VrmExpressions = Record<VrmExpressionName, number>;
+
+/** The three avatar conventions' weights of one face. */
+export interface AvatarWeights {
+  visemes: Visemes;
+  blendshapes: Blendshapes;
+  vrm: VrmExpressions;
+}
+
+export type FaceSource = 'silence' | 'sequence' | 'state';
+
+/** A face as `faceFromRecord` makes it (no avatar weights yet). */
+export interface FaceRecord {
+  /** Face frame number; covers audio [0.04 * index, 0.04 * index + 0.04) s. */
+  index: number;
+  /** Seconds. */
+  time: number;
+  /** Inner lip opening, eye-corner units. */
+  lipHeight: number;
+  /** Mouth width, eye-corner units. */
+  lipWidth: number;
+  source: FaceSource;
+  /** Sequence or state number, -1 for silence. */
+  unit: number;
+  /** Frame within the sequence, -1 otherwise. */
+  position: number;
+  logProb: number;
+  /** SHAPE_LENGTH numbers: iBUG points 48..67 then 5..11 as (x, y). */
+  shape: Float32Array;
+}
+
+/** A face from `synthesizeFile` or a `LipSyncNode`: the record plus its avatar weights. */
+export interface Face extends FaceRecord, AvatarWeights {}
+
+/** A live face: also when the worklet completed it and the calibration progress. */
+export interface LiveFace extends Face {
+  /** The AudioContext's currentTime when the worklet completed the face. */
+  contextTime: number;
+  /** Calibration progress 0..1 (1 when adaptive or done). */
+  calibration: number;
+}
+
+/** A model: the .lsm bytes, a URL to fetch, `undefined` for the packaged default, `null` none. */
+export type ModelSource = Uint8Array | ArrayBuffer | ArrayBufferView | URL | string | null | undefined;
+
+export interface LipSyncOptions {
+  /** Default: the packaged model. `null`: the level meter only. */
+  model?: ModelSource;
+  /** > 0: calibrate on that many seconds of speech first; 0 (default): adapt continuously. */
+  calibrateSeconds?: number;
+  /** Real-time smoothing with the previous face (default true). */
+  smooth?: boolean;
+  /** A compiled engine module (default: `compileEngine()`). */
+  wasmModule?: WebAssembly.Module;
+}
+
+export interface LipSyncStats {
+  meanMs: number;
+  p99Ms: number;
+  batches: number;
+  dropped: number;
+  calibration: number;
+}
+
+export interface ResetOptions {
+  calibrateSeconds?: number;
+  smooth?: boolean;
+}
+
+/** Live lip sync in an AudioWorklet. */
+export class LipSyncNode {
+  private constructor();
+  /** The node to connect sources to. */
+  readonly input: AudioWorkletNode;
+  /** Whether a model runs (false: level meter only). */
+  readonly hasModel: boolean;
+  /** The mapper that sets each face's avatar weights (null without a model). */
+  readonly avatar: AvatarMapper | null;
+  onface: ((face: LiveFace) => void) | null;
+  onlevels: ((first: number, levels: Float32Array, count: number) => void) | null;
+  onstats: ((stats: LipSyncStats) => void) | null;
+  onerror: ((message: string) => void) | null;
+  connect(destination: AudioNode, output?: number, input?: number): AudioNode;
+  connect(destination: AudioParam, output?: number): void;
+  disconnect(...args: unknown[]): void;
+  /** Starts over: face 0 is the next quantum. Returns the new epoch. */
+  reset(options?: ResetOptions): number;
+}
+
+/**
+ * Live lip sync of whatever is connected to `lipSync.input`. Rejects with
+ * `the model cannot be used: <reason>` for a bad model, and with a plain message when the
+ * browser lacks WebAssembly SIMD or a file cannot be loaded.
+ */
+export function createLipSync(audioContext: BaseAudioContext, options?: LipSyncOptions): Promise<LipSyncNode>;
+
+export type SynthesisMode = 'exact' | 'paper' | 'realtime';
+
+export interface SynthesisOptions {
+  mode?: SynthesisMode;
+  smooth?: boolean;
+  onprogress?: (fraction: number) => void;
+  /** For decoding non-WAV formats. */
+  audioContext?: BaseAudioContext;
+}
+
+export interface FileSynthesisOptions extends SynthesisOptions {
+  /** Default: the packaged model. */
+  model?: Exclude<ModelSource, null>;
+}
+
+export interface SynthesisResult {
+  faces: Face[];
+  /** Flat face records, `stride` numbers each. */
+  track: Float32Array;
+  stride: number;
+  /** The command line's CSV. */
+  csv: string;
+  /** The worker's synthesis time. */
+  ms: number;
+  /** Seconds of audio. */
+  duration: number;
+  decoder: 'rust-wav' | 'browser';
+}
+
+/** Offline synthesis in a module Web Worker, with one parsed model. */
+export class OfflineSynthesizer {
+  private constructor();
+  /** Rejects with `the model cannot be used: <reason>` for a bad model. */
+  static create(model?: Exclude<ModelSource, null>, wasmUrl?: URL | string): Promise<OfflineSynthesizer>;
+  /** The model's closed-mouth shape. */
+  readonly silenceShape: Float32Array;
+  readonly avatar: AvatarMapper;
+  synthesizeFile(arrayBuffer: ArrayBuffer, options?: SynthesisOptions): Promise<SynthesisResult>;
+  terminate(): void;
+}
+
+/** One-call offline synthesis of a recording's bytes (WAV by the Rust decoder, else the browser's). */
+export function synthesizeFile(arrayBuffer: ArrayBuffer, options?: FileSynthesisOptions): Promise<SynthesisResult>;
+
+/** Turns face shapes into avatar weights for one model. */
+export class AvatarMapper {
+  private constructor();
+  /** The weights of one shape (e.g. one interpolated for display). */
+  weigh(shape: ArrayLike<number>): AvatarWeights;
+  /** Sets visemes, blendshapes and vrm on each face; returns the same array. */
+  attach<T extends { shape: ArrayLike<number> }>(faces: T[]): (T & AvatarWeights)[];
+  free(): void;
+}
+
+/** The avatar mapper of a model's bytes, with a compiled engine module. */
+export function createAvatarMapper(modelBytes: Uint8Array, wasmModule: WebAssembly.Module): Promise<AvatarMapper>;
+
+/** Eye state for drawFace: blinks and small saccades. */
+export interface Eyes {
+  /** 0 = open, 1 = closed. */
+  closure: number;
+  gazeX: number;
+  gazeY: number;
+  blinks: number;
+  /** Call once per displayed frame with a millisecond clock. */
+  update(now: number): void;
+}
+
+export function createEyes(options?: { random?: () => number; now?: number }): Eyes;
+/** Draws the whole face filling the canvas. */
+export function drawFace(
+  ctx: CanvasRenderingContext2D | OffscreenCanvasRenderingContext2D,
+  shape: ArrayLike<number>,
+  eyes?: Pick<Eyes, 'closure' | 'gazeX' | 'gazeY'>,
+): void;
+
+/** Whether this browser runs WebAssembly SIMD, which the engine needs. */
+export function supportsEngine(): boolean;
+/** Compiles the engine once per URL. */
+export function compileEngine(url?: URL | string): Promise<WebAssembly.Module>;
+/** Fetches a model file as bytes. */
+export function loadModel(url: URL | string): Promise<Uint8Array>;
+/** The bytes of a `model` option (see ModelSource). */
+export function resolveModel(model: ModelSource): Promise<Uint8Array | null>;
+export function faceFromRecord(record: Float32Array, offset?: number): FaceRecord;
+export function facesFromTrack(flat: Float32Array, stride?: number): FaceRecord[];
+/** Whether the bytes start like a RIFF/WAVE file. */
+export function isWav(arrayBuffer: ArrayBuffer): boolean;
+/** Browser decoding of any supported format, mixed to mono. */
+export function decodeToMono(
+  arrayBuffer: ArrayBuffer,
+  audioContext?: BaseAudioContext,
+): Promise<{ samples: Float32Array; sampleRate: number; buffer: AudioBuffer }>;
