@@ -24,6 +24,9 @@ case "${1:-}" in
   prepack)
     restore
     bash tools/setup/build-wasm.sh
+    # wasm-pack's web/pkg/.gitignore ("*") would keep the engine out of the tarball; an
+    # .npmignore takes its place for npm (package.json's files list picks the two files).
+    printf '# Written by tools/setup/pack.sh: npm reads this instead of .gitignore.\n' > web/pkg/.npmignore
     for f in web/pkg/lipsync_hmm.js web/pkg/lipsync_hmm_bg.wasm models/default.lsm web/README-package.md; do
       [ -f "$f" ] || fail "the package needs $f"
     done
