@@ -1,21 +1,13 @@
 // The lip-sync app: model loading, live lip sync from the (fake) microphone, file mode against
-// the command line, exports, errors that leave the page working, and the screenshot for the docs.
+// the command line, exports, errors that leave the page working, and the screenshot (npm run screenshot copies it to the docs).
 import { expect, test } from '@playwright/test';
 import { execFileSync } from 'node:child_process';
-import { copyFileSync, readFileSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
 import { mouthPixels } from './support/mouth.mjs';
-
-function watchConsole(page) {
-  const problems = [];
-  page.on('console', (msg) => {
-    if (msg.type() === 'error') problems.push(msg.text());
-  });
-  page.on('pageerror', (err) => problems.push(String(err)));
-  return problems;
-}
+import { watchConsole } from './support/live.mjs';
 
 async function openPage(page) {
   await page.goto('/');
@@ -106,8 +98,8 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
   console.log(
     `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
-      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.meanMs.toFixed(3)} ms ` +
-      `per frame mean, p99 ${run.stats.p99Ms.toFixed(2)} ms over ${run.stats.batches} batches`,
+      `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.sessionMs.toFixed(3)} ms ` +
+      `per frame over the session (${run.stats.clock}, of which ${run.stats.postMs.toFixed(3)} ms posting messages)`,
   );
   const gaps = faces.slice(1).map((f, i) => f.index - faces[i].index).filter((d) => d !== 1);
   const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
@@ -126,7 +118,12 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(speech.length).toBeGreaterThan(50);
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
   expect(run.stats.dropped).toBe(0);
-  expect(run.stats.meanMs).toBeLessThan(40);
+  // The worklet's cost per 40 ms, mean over the session (bench/README.md has the benchmark): a
+  // loose ceiling at 10x the 0.1 ms target, as a regression guard. Chromium's worklet only has
+  // Date.now(), whose 1 ms steps make a single reading noisy, so the guard is not closer.
+  expect(run.stats.clock).toMatch(/now\(\)/);
+  expect(run.stats.frames).toBeGreaterThan(100);
+  expect(run.stats.sessionMs).toBeLessThan(1);
   // The mouth on the canvas moved while speaking, and its opening follows the lip height
   // of the live face drawn (the samples land wherever the load lets them, so the test asks
   // for agreement with the drawn face, not for a fixed fraction of the widest opening seen).
@@ -142,16 +139,45 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(agreement).toBeGreaterThan(0.8);
 });
 
-test('microphone: skipping calibration switches to adaptive means', async ({ page }) => {
+test('microphone: skipping calibration switches to adaptive means at once', async ({ page }) => {
+  test.setTimeout(60_000);
   await openPage(page);
   await page.getByRole('button', { name: 'Start microphone' }).click();
   await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeEnabled();
+  await expect(page.locator('#calibration-result')).toHaveText(/Calibrating/);
   await page.getByRole('button', { name: 'Skip calibration' }).click();
-  await expect(page.locator('#calibration-result')).toHaveText(/Skipped/);
-  const before = await page.evaluate(() => window.lipsync.liveFaces.length);
-  await page.waitForTimeout(1500);
-  const after = await page.evaluate(() => window.lipsync.liveFaces.length);
-  expect(after - before).toBeGreaterThan(30);
+  await expect(page.locator('#calibration-result')).toHaveText('Skipped: adapting continuously.');
+  await expect(page.getByRole('button', { name: 'Skip calibration' })).toBeDisabled();
+  // The fake microphone's file never pauses for more than 2 s: 4 s of the new stream hold speech.
+  await expect
+    .poll(() => page.evaluate(() => window.lipsync.liveFaces.at(-1)?.streamTime ?? 0), { timeout: 20_000 })
+    .toBeGreaterThan(4);
+  // The skip started a new stream: the page's faces and levels are that stream's.
+  const run = await page.evaluate(() => ({
+    faces: window.lipsync.liveFaces,
+    levels: window.lipsync.levels(),
+    texts: window.lipsync.calibrationTexts,
+    stats: window.lipsync.stats,
+    closed: window.lipsync.closedLipHeight(),
+  }));
+  // Never "Calibrating" again once skipped.
+  const skipped = run.texts.indexOf('Skipped: adapting continuously.');
+  expect(skipped).toBeGreaterThanOrEqual(0);
+  expect(run.texts.slice(skipped)).toEqual(['Skipped: adapting continuously.']);
+  await expect(page.locator('#calibration-result')).toHaveText('Skipped: adapting continuously.');
+  // The engine runs adaptive means: it reports no calibration pending, from the first face.
+  const fresh = run.faces;
+  expect(fresh[0].index).toBe(0);
+  expect(fresh.length).toBeGreaterThan(80);
+  expect(fresh.every((f) => f.calibration === 1)).toBe(true);
+  expect(run.stats.calibration).toBe(1);
+  // The mouth moves at once: open within 0.5 s of the first speech the new stream heard.
+  const speechAt = run.levels.findIndex((rms) => rms > 0.01) / 100;
+  const open = fresh.find((f) => f.lipHeight > run.closed + 0.05);
+  console.log(`skip: first speech at ${speechAt.toFixed(2)} s of the new stream, first open face at ${open?.streamTime.toFixed(2)} s`);
+  expect(speechAt).toBeGreaterThanOrEqual(0);
+  expect(open).toBeTruthy();
+  expect(open.streamTime - speechAt).toBeLessThan(0.5);
 });
 
 test('file mode: a dropped WAV gives the command line track; exports download and parse', async ({ page }) => {
@@ -267,13 +293,11 @@ test('playback: pause, seek and the face follows the track at the audio clock', 
   console.log(`mouth interior: open frame ${open.toFixed(4)}, at 0.3 s ${closed.toFixed(4)}`);
   expect(open).toBeGreaterThan(0.01);
   expect(closed).toBeLessThan(open * 0.2);
-  // Back to the open frame for the docs' screenshot.
+  // Back to the open frame for the screenshot (`npm run screenshot` copies it to the docs).
   await page.locator('#seek').fill(String(seconds));
   await expect(page.locator('#position')).toHaveText(`${seconds.toFixed(2)} s`);
   await page.waitForTimeout(100);
-  const shot = join(REPO_ROOT, 'test-results', 'screenshot-open-mouth.png');
-  await page.screenshot({ path: shot, fullPage: true });
-  copyFileSync(shot, join(REPO_ROOT, 'docs', 'screenshot.png'));
+  await page.screenshot({ path: join(REPO_ROOT, 'test-results', 'screenshot.png'), fullPage: true });
   await page.getByRole('button', { name: 'Play' }).click();
   await expect(page.locator('#status')).toHaveText(/Playing/);
 });
@@ -313,7 +337,7 @@ test('a corrupt model shows an error; the microphone and meter still work', asyn
     await route.fulfill({ status: 200, contentType: 'application/octet-stream', body: broken });
   });
   await page.goto('/');
-  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+  await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: model file is corrupted \(checksum [0-9a-f]{8}, expected [0-9a-f]{8}\)/, { timeout: 20_000 });
   console.log(`corrupt model: ${await page.locator('#model-status').textContent()}`);
   await expect(page.locator('#status')).toHaveText(/Ready \(level meter only\)/);
   await page.getByRole('button', { name: 'Start microphone' }).click();
@@ -322,20 +346,27 @@ test('a corrupt model shows an error; the microphone and meter still work', asyn
   expect(problems).toEqual([]);
 });
 
+// Each bad model file and the message that names its own fault (src/model/format.rs).
 const BAD_MODELS = {
-  'not a model': () => Buffer.from('hello, not a model'),
-  'a newer format version': () => {
-    const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
-    bytes.writeUInt16LE(99, 4);
-    return bytes;
-  },
-  truncated: () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+  'not a model': [() => Buffer.from('hello, not a model'), /not a lipsync-hmm model \(the file does not start with the LSM signature\)/],
+  'a newer format version': [
+    () => {
+      const bytes = Buffer.from(readFileSync(join(REPO_ROOT, 'models', 'default.lsm')));
+      bytes.writeUInt16LE(99, 4);
+      return bytes;
+    },
+    /model format version 99 is newer than this build supports \(\d+\); update lipsync-hmm/,
+  ],
+  truncated: [
+    () => readFileSync(join(REPO_ROOT, 'models', 'default.lsm')).subarray(0, 100),
+    /model file is truncated: \d+ bytes expected, 100 present/,
+  ],
 };
-for (const [kind, make] of Object.entries(BAD_MODELS)) {
+for (const [kind, [make, message]] of Object.entries(BAD_MODELS)) {
   test(`a model file that is ${kind} says so`, async ({ page }) => {
     await page.route('**/models/default.lsm', (route) => route.fulfill({ status: 200, body: make() }));
     await page.goto('/');
-    await expect(page.locator('#model-status')).toHaveText(/Model error: the model cannot be used: .+/, { timeout: 20_000 });
+    await expect(page.locator('#model-status')).toHaveText(new RegExp(`Model error: the model cannot be used: ${message.source}`), { timeout: 20_000 });
     console.log(`${kind}: ${await page.locator('#model-status').textContent()}`);
     await expect(page.getByRole('button', { name: 'Start microphone' })).toBeEnabled();
   });
