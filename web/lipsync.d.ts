@@ -69,6 +69,8 @@ export interface Face extends FaceRecord, AvatarWeights {}
 export interface LiveFace extends Face {
   /** The AudioContext's currentTime when the worklet completed the face. */
   contextTime: number;
+  /** Seconds of audio the worklet had consumed since the last reset() when it completed the face. */
+  streamTime: number;
   /** Calibration progress 0..1 (1 when adaptive or done). */
   calibration: number;
 }

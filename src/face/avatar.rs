@@ -2,10 +2,11 @@
 //! shapes a 2D mouth and jaw determine, and the five VRM 1.0 mouth expressions.
 //!
 //! Nothing here is a second engine: every weight is a function of the synthesised shape. The
-//! shape is reduced to nine measures of its geometry (lip opening, jaw drop, mouth width, corner
+//! shape is reduced to eight measures of its geometry (lip opening, jaw drop, mouth width, corner
 //! lift, lip thicknesses, ...). Each measure is taken relative to the model's neutral face (its
-//! silence shape) and divided by how far the model's own face shapes move from it in that
-//! direction (the 95th percentile of their deviations), so 0 is "as at rest" and 1 is "as far as
+//! silence shape), less what the lip opening predicts for it (a line fitted to the model's
+//! shapes), and divided by how far the model's own face shapes move from it in that direction
+//! (the 95th percentile of their deviations), so 0 is "as at rest" and 1 is "as far as
 //! this speaker's model goes" whatever the corpus, camera distance or face size. The blend shapes
 //! read those normalised measures directly; the visemes compare them with a prototype per viseme;
 //! the VRM expressions fold the visemes. `docs/avatars.md` has the tables.
