@@ -13,7 +13,7 @@ import { SPEECH_WAV } from './support/audio.mjs';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const VISEMES = 15;
-const BLENDSHAPES = 14;
+const BLENDSHAPES = 8;
 const VRM = 5;
 
 const INDEX_HTML = `<!doctype html>
@@ -120,8 +120,11 @@ function checkWeights(faces) {
   const voiced = faces.filter((f) => f.source !== 'silence');
   const silent = faces.filter((f) => f.source === 'silence');
   expect(voiced.length).toBeGreaterThan(20);
-  // Silence rests the mouth; speech opens the jaw and leaves sil.
-  for (const f of silent) expect(f.visemes.sil).toBeGreaterThan(0.9);
+  // Silence rests the mouth (the faces just before a word already open towards it, so sil is
+  // compared on average); speech opens the jaw and leaves sil.
+  const meanSil = (list) => list.reduce((a, f) => a + f.visemes.sil, 0) / list.length;
+  expect(silent.length).toBeGreaterThan(10);
+  expect(meanSil(silent)).toBeGreaterThan(meanSil(voiced) + 0.2);
   expect(Math.max(...voiced.map((f) => f.blendshapes.jawOpen))).toBeGreaterThan(0.5);
   expect(voiced.filter((f) => f.visemes.sil < 0.5).length).toBeGreaterThan(voiced.length / 3);
   return { voiced: voiced.length, silent: silent.length };
@@ -162,6 +165,8 @@ test('an installed app gets faces with avatar weights from a file', async ({ pag
   const faces = await page.evaluate(() => window.synthFile());
   expect(faces.length).toBeGreaterThan(100);
   const counts = checkWeights(faces);
+  // The file opens with a second of silence: its first face is the closed mouth.
+  expect(faces[0].visemes.sil).toBeGreaterThan(0.9);
   console.log(`package file: ${faces.length} faces (${counts.voiced} voiced), max jawOpen ${Math.max(...faces.map((f) => f.blendshapes.jawOpen)).toFixed(2)}`);
   expect(problems).toEqual([]);
 });

@@ -9,8 +9,7 @@ export const VISEMES = Object.freeze(['sil', 'PP', 'FF', 'TH', 'DD', 'kk', 'CH',
 /** The ARKit blend shapes a 2D mouth and jaw determine (each 0..1; Left equals Right). */
 export const BLENDSHAPES = Object.freeze([
   'jawOpen', 'mouthClose', 'mouthFunnel', 'mouthPucker', 'mouthStretchLeft', 'mouthStretchRight',
-  'mouthSmileLeft', 'mouthSmileRight', 'mouthLowerDownLeft', 'mouthLowerDownRight',
-  'mouthUpperUpLeft', 'mouthUpperUpRight', 'mouthRollLower', 'mouthRollUpper',
+  'mouthRollLower', 'mouthRollUpper',
 ]);
 /** The five VRM 1.0 mouth expressions (each 0..1, summing to at most 1). */
 export const VRM_EXPRESSIONS = Object.freeze(['aa', 'ih', 'ou', 'ee', 'oh']);

@@ -21,9 +21,7 @@ export type VisemeName =
   | 'sil' | 'PP' | 'FF' | 'TH' | 'DD' | 'kk' | 'CH' | 'SS' | 'nn' | 'RR' | 'aa' | 'E' | 'I' | 'O' | 'U';
 export type BlendshapeName =
   | 'jawOpen' | 'mouthClose' | 'mouthFunnel' | 'mouthPucker'
-  | 'mouthStretchLeft' | 'mouthStretchRight' | 'mouthSmileLeft' | 'mouthSmileRight'
-  | 'mouthLowerDownLeft' | 'mouthLowerDownRight' | 'mouthUpperUpLeft' | 'mouthUpperUpRight'
-  | 'mouthRollLower' | 'mouthRollUpper';
+  | 'mouthStretchLeft' | 'mouthStretchRight' | 'mouthRollLower' | 'mouthRollUpper';
 export type VrmExpressionName = 'aa' | 'ih' | 'ou' | 'ee' | 'oh';
 
 /** Viseme weights, each 0..1, summing to 1. */

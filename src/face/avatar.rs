@@ -2,8 +2,8 @@
 //! shapes a 2D mouth and jaw determine, and the five VRM 1.0 mouth expressions.
 //!
 //! Nothing here is a second engine: every weight is a function of the synthesised shape. The
-//! shape is reduced to eight measures of its geometry (lip opening, jaw drop, mouth width, corner
-//! lift, lip thicknesses, ...). Each measure is taken relative to the model's neutral face (its
+//! shape is reduced to five measures of its geometry (lip opening, jaw drop, mouth width and the
+//! two lips' visible thicknesses). Each measure is taken relative to the model's neutral face (its
 //! silence shape), less what the lip opening predicts for it (a line fitted to the model's
 //! shapes), and divided by how far the model's own face shapes move from it in that direction
 //! (the 95th percentile of their deviations), so 0 is "as at rest" and 1 is "as far as
@@ -19,20 +19,16 @@ pub const VISEMES: [&str; 15] = [
 ];
 
 /// The ARKit blend shapes the mouth and jaw of a 2D shape determine, in output order. The
-/// Left/Right pairs carry the same value (the mapping is symmetric).
-pub const BLENDSHAPES: [&str; 14] = [
+/// Left/Right pair carries the same value (the mapping is symmetric). Smile, lower-lip-down and
+/// upper-lip-up are not among them: they need the corners' and lips' height against a fixed
+/// point of the face, which the shape lacks (docs/avatars.md).
+pub const BLENDSHAPES: [&str; 8] = [
     "jawOpen",
     "mouthClose",
     "mouthFunnel",
     "mouthPucker",
     "mouthStretchLeft",
     "mouthStretchRight",
-    "mouthSmileLeft",
-    "mouthSmileRight",
-    "mouthLowerDownLeft",
-    "mouthLowerDownRight",
-    "mouthUpperUpLeft",
-    "mouthUpperUpRight",
     "mouthRollLower",
     "mouthRollUpper",
 ];
@@ -66,35 +62,25 @@ enum Measure {
     Jaw,
     /// Mouth width between the outer corners, x54 - x48.
     Width,
-    /// Mean height of the corners (48, 54) above the vertical middle of the outer lips.
-    CornerLift,
     /// Visible lower-lip thickness, y57 - y66.
     LowerLip,
     /// Visible upper-lip thickness, y62 - (top of the upper lip).
     UpperLip,
-    /// Lower lip (57) to chin (8).
-    LipToChin,
-    /// Height of the top of the upper lip in the model's frame (up positive).
-    UpperLipHeight,
 }
 
-const MEASURES: usize = 8;
+const MEASURES: usize = 5;
 
 fn measures(s: &FaceShape) -> [f32; MEASURES] {
     // Every id below is in SHAPE_POINT_IDS, so the lookups never miss.
     let x = |id: u8| s.point(id).map_or(0.0, |p| p.0);
     let y = |id: u8| s.point(id).map_or(0.0, |p| p.1);
     let upper_top = (y(50) + y(51) + y(52)) / 3.0;
-    let lower_bottom = y(57);
     let mut m = [0.0; MEASURES];
     m[Measure::Opening as usize] = y(66) - y(62);
     m[Measure::Jaw as usize] = y(8) - upper_top;
     m[Measure::Width as usize] = x(54) - x(48);
-    m[Measure::CornerLift as usize] = (upper_top + lower_bottom) / 2.0 - (y(48) + y(54)) / 2.0;
-    m[Measure::LowerLip as usize] = lower_bottom - y(66);
+    m[Measure::LowerLip as usize] = y(57) - y(66);
     m[Measure::UpperLip as usize] = y(62) - upper_top;
-    m[Measure::LipToChin as usize] = y(8) - lower_bottom;
-    m[Measure::UpperLipHeight as usize] = -upper_top;
     m
 }
 
@@ -104,7 +90,7 @@ pub struct AvatarWeights {
     /// [`VISEMES`] order; each in 0..1, summing to 1.
     pub visemes: [f32; 15],
     /// [`BLENDSHAPES`] order; each in 0..1.
-    pub blendshapes: [f32; 14],
+    pub blendshapes: [f32; 8],
     /// [`VRM_EXPRESSIONS`] order; each in 0..1, summing to at most 1.
     pub vrm: [f32; 5],
 }
@@ -129,11 +115,8 @@ struct Articulation {
     jaw: f32,
     narrow: f32,
     wide: f32,
-    smile: f32,
     lower_roll: f32,
     upper_roll: f32,
-    lower_down: f32,
-    upper_up: f32,
 }
 
 /// A speech viseme's look in (opening, width = wide - narrow, lower-lip roll, lip press).
@@ -269,11 +252,8 @@ impl AvatarRig {
             jaw: self.up(&m, Measure::Jaw),
             narrow: self.down(&m, Measure::Width),
             wide: self.up(&m, Measure::Width),
-            smile: self.up(&m, Measure::CornerLift),
             lower_roll: self.down(&m, Measure::LowerLip),
             upper_roll: self.down(&m, Measure::UpperLip),
-            lower_down: self.down(&m, Measure::LipToChin),
-            upper_up: self.up(&m, Measure::UpperLipHeight),
         }
     }
 
@@ -340,13 +320,12 @@ fn unit(deviation: f32, range: f32) -> f32 {
     }
 }
 
-fn blendshapes(a: &Articulation) -> [f32; 14] {
+fn blendshapes(a: &Articulation) -> [f32; 8] {
     // ARKit's mouthClose closes the lips against an open jaw: jawOpen - mouthClose is the lip
     // gap an avatar shows, which should be this face's opening. The jaw opens at least as far
     // as the lips do.
     let jaw = a.jaw.max(a.open);
     let close = jaw - a.open;
-    let stretch = a.wide * (1.0 - a.smile);
     // A thin lip is rolled in only when the lips are (nearly) together; an open mouth thins
     // them by stretching.
     let closed = 1.0 - a.open;
@@ -355,14 +334,8 @@ fn blendshapes(a: &Articulation) -> [f32; 14] {
         close,
         a.narrow * a.open,
         a.narrow * closed,
-        stretch,
-        stretch,
-        a.smile,
-        a.smile,
-        a.lower_down,
-        a.lower_down,
-        a.upper_up,
-        a.upper_up,
+        a.wide,
+        a.wide,
         a.lower_roll * closed,
         a.upper_roll * closed,
     ]
@@ -528,14 +501,12 @@ mod tests {
 
     #[test]
     fn a_direction_the_model_never_moves_in_stays_at_zero() {
-        // The rig's shapes never lift the corners: a lifted corner is no smile.
+        // The rig's shapes never thin the lower lip: a thin lower lip is no roll.
         let mut s = neutral();
-        for id in [48u8, 54] {
-            let slot = slot_of(id).expect("animated point");
-            s.xy[2 * slot + 1] -= 0.05;
-        }
+        let slot = slot_of(57).expect("animated point");
+        s.xy[2 * slot + 1] -= 0.05;
         let w = rig().weights(&s);
-        assert_eq!(weight(&BLENDSHAPES, &w.blendshapes, "mouthSmileLeft"), 0.0);
+        assert_eq!(weight(&BLENDSHAPES, &w.blendshapes, "mouthRollLower"), 0.0);
     }
 
     #[test]
