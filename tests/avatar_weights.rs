@@ -125,8 +125,18 @@ fn weights_follow_a_synthesised_speech_track() {
         &SmoothingSettings::default(),
     )
     .expect("synthesis");
-    let weights: Vec<AvatarWeights> = track.frames.iter().map(|f| rig.weights(&f.shape)).collect();
+    let weights: Vec<AvatarWeights> = track
+        .frames
+        .iter()
+        .map(|f| rig.face_weights(&f.shape, f.source == Source::Silence))
+        .collect();
     weights.iter().for_each(check_ranges);
+    for (f, w) in track.frames.iter().zip(&weights) {
+        if f.source == Source::Silence {
+            assert_eq!(w.visemes[0], 1.0, "a silent face is sil");
+            assert_eq!(w.vrm, [0.0; 5]);
+        }
+    }
     let voiced: Vec<usize> = (0..track.frames.len())
         .filter(|&i| track.frames[i].source != Source::Silence)
         .collect();

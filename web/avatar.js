@@ -28,18 +28,25 @@ export class AvatarMapper {
     this.mapper = mapper;
   }
 
-  /** `{visemes, blendshapes, vrm}` of one 54-number shape (e.g. one interpolated for display). */
-  weigh(shape) {
+  /**
+   * `{visemes, blendshapes, vrm}` of one 54-number shape (e.g. one interpolated for display);
+   * `silent`: the decoder heard silence (then `sil` = 1 and the VRM mouth rests).
+   */
+  weigh(shape, silent = false) {
     if (!shape || shape.length !== SHAPE_LENGTH) throw new RangeError(`a shape has ${SHAPE_LENGTH} numbers`);
-    return this.split(this.mapper.weights(Float32Array.from(shape)), 0);
+    return this.split(this.mapper.weights(Float32Array.from(shape), Uint8Array.of(silent ? 1 : 0)), 0);
   }
 
-  /** Sets `visemes`, `blendshapes` and `vrm` on each face (objects with a `shape`), in one call. */
+  /**
+   * Sets `visemes`, `blendshapes` and `vrm` on each face (objects with a `shape` and optionally a
+   * `source`; `'silence'` faces are `sil`), in one call.
+   */
   attach(faces) {
     if (faces.length === 0) return faces;
     const shapes = new Float32Array(faces.length * SHAPE_LENGTH);
     faces.forEach((face, i) => shapes.set(face.shape, i * SHAPE_LENGTH));
-    const flat = this.mapper.weights(shapes);
+    const silent = Uint8Array.from(faces, (face) => (face.source === 'silence' ? 1 : 0));
+    const flat = this.mapper.weights(shapes, silent);
     faces.forEach((face, i) => Object.assign(face, this.split(flat, i * NAMES.length)));
     return faces;
   }

@@ -174,10 +174,10 @@ export function synthesizeFile(arrayBuffer: ArrayBuffer, options?: FileSynthesis
 /** Turns face shapes into avatar weights for one model. */
 export class AvatarMapper {
   private constructor();
-  /** The weights of one shape (e.g. one interpolated for display). */
-  weigh(shape: ArrayLike<number>): AvatarWeights;
-  /** Sets visemes, blendshapes and vrm on each face; returns the same array. */
-  attach<T extends { shape: ArrayLike<number> }>(faces: T[]): (T & AvatarWeights)[];
+  /** The weights of one shape (e.g. one interpolated for display); `silent`: heard as silence. */
+  weigh(shape: ArrayLike<number>, silent?: boolean): AvatarWeights;
+  /** Sets visemes, blendshapes and vrm on each face ('silence' faces are sil); returns the array. */
+  attach<T extends { shape: ArrayLike<number>; source?: FaceSource }>(faces: T[]): (T & AvatarWeights)[];
   free(): void;
 }
 

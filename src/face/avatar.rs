@@ -257,7 +257,7 @@ impl AvatarRig {
         }
     }
 
-    /// The avatar weights of one face. Allocates nothing.
+    /// The avatar weights of one shape. Allocates nothing.
     pub fn weights(&self, shape: &FaceShape) -> AvatarWeights {
         let a = self.articulation(shape);
         let blendshapes = blendshapes(&a);
@@ -267,6 +267,20 @@ impl AvatarRig {
             blendshapes,
             vrm: vrm(&visemes),
         }
+    }
+
+    /// The avatar weights of a decoded face: as [`weights`](Self::weights), except that a face
+    /// the decoder heard as silence is the `sil` viseme with the VRM mouth at rest. Visemes and
+    /// VRM expressions are speech sounds; the blend shapes keep following the shape, as the 2D
+    /// face does (the refiner moves it in pauses and before words).
+    pub fn face_weights(&self, shape: &FaceShape, silent: bool) -> AvatarWeights {
+        let mut w = self.weights(shape);
+        if silent {
+            w.visemes = [0.0; 15];
+            w.visemes[0] = 1.0;
+            w.vrm = [0.0; 5];
+        }
+        w
     }
 }
 

@@ -1,7 +1,7 @@
 //! Avatar tracks: the visemes, ARKit blend shapes or VRM expressions of every face of a track
 //! (see `crate::face::avatar`), as CSV or JSON.
 
-use crate::decoding::FaceFrame;
+use crate::decoding::{FaceFrame, Source};
 use crate::face::avatar::{AvatarRig, AvatarWeights, BLENDSHAPES, VISEMES, VRM_EXPRESSIONS};
 use crate::face::FACE_FPS;
 use crate::model::Model;
@@ -68,7 +68,7 @@ pub fn to_avatar_csv(frames: &[FaceFrame], rig: &AvatarRig, kind: AvatarKind) ->
     out.push('\n');
     for f in frames {
         let _ = write!(out, "{},{:.3}", f.index, time_s(f));
-        for v in kind.pick(&rig.weights(&f.shape)) {
+        for v in kind.pick(&rig.face_weights(&f.shape, f.source == Source::Silence)) {
             let _ = write!(out, ",{v:.4}");
         }
         out.push('\n');
@@ -86,7 +86,7 @@ pub fn to_avatar_json(frames: &[FaceFrame], rig: &AvatarRig, kind: AvatarKind) -
     let rows: Vec<Value> = frames
         .iter()
         .map(|f| {
-            let weights = rig.weights(&f.shape);
+            let weights = rig.face_weights(&f.shape, f.source == Source::Silence);
             let mut named = Map::new();
             for (name, v) in kind.names().iter().zip(kind.pick(&weights)) {
                 named.insert((*name).to_string(), json!(round(*v)));
@@ -106,7 +106,6 @@ pub fn to_avatar_json(frames: &[FaceFrame], rig: &AvatarRig, kind: AvatarKind) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::decoding::Source;
     use crate::face::FaceShape;
 
     fn frames() -> (AvatarRig, Vec<FaceFrame>) {
@@ -126,7 +125,7 @@ mod tests {
         let frame = |index, shape| FaceFrame {
             index,
             shape,
-            source: Source::Silence,
+            source: Source::State { state: 0 },
             log_prob: 0.0,
         };
         (rig, vec![frame(0, neutral), frame(1, open)])

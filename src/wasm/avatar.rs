@@ -44,25 +44,30 @@ impl AvatarMapper {
     }
 
     /// Weights of consecutive shapes (54 numbers each, as in a face record): for each shape,
-    /// [`avatar_weight_count`] numbers in [`avatar_names`] order.
-    pub fn weights(&self, shapes: &[f32]) -> Result<Vec<f32>, JsError> {
-        if shapes.len() % SHAPE_DIMS != 0 {
+    /// [`avatar_weight_count`] numbers in [`avatar_names`] order. `silent` has one flag per
+    /// shape (1: the decoder heard silence, see `AvatarRig::face_weights`), or is empty.
+    pub fn weights(&self, shapes: &[f32], silent: &[u8]) -> Result<Vec<f32>, JsError> {
+        let count = shapes.len() / SHAPE_DIMS;
+        if shapes.len() % SHAPE_DIMS != 0 || !(silent.is_empty() || silent.len() == count) {
             return Err(JsError::new(&format!(
-                "AvatarMapper.weights: {} numbers are not whole shapes of {SHAPE_DIMS}",
-                shapes.len()
+                "AvatarMapper.weights: {} numbers are not whole shapes of {SHAPE_DIMS}, or {} \
+                 silence flags do not match them",
+                shapes.len(),
+                silent.len()
             )));
         }
-        Ok(weights_of_shapes(&self.rig, shapes))
+        Ok(weights_of_shapes(&self.rig, shapes, silent))
     }
 }
 
 /// The flat weights of consecutive shapes (the core of [`AvatarMapper::weights`]).
-pub fn weights_of_shapes(rig: &AvatarRig, shapes: &[f32]) -> Vec<f32> {
+pub fn weights_of_shapes(rig: &AvatarRig, shapes: &[f32], silent: &[u8]) -> Vec<f32> {
     let mut out = Vec::with_capacity(shapes.len() / SHAPE_DIMS * AVATAR_WEIGHTS);
     let mut shape = FaceShape::default();
-    for xy in shapes.chunks_exact(SHAPE_DIMS) {
+    for (i, xy) in shapes.chunks_exact(SHAPE_DIMS).enumerate() {
         shape.xy.copy_from_slice(xy);
-        out.extend_from_slice(&rig.weights(&shape).to_flat());
+        let quiet = silent.get(i).is_some_and(|&s| s != 0);
+        out.extend_from_slice(&rig.face_weights(&shape, quiet).to_flat());
     }
     out
 }

@@ -17,9 +17,14 @@ pub fn shapes() -> Vec<FaceShape> {
         .collect()
 }
 
-/// The flat avatar weights of [`shapes`] under the default model's rig.
+/// The flat avatar weights of [`shapes`] under the default model's rig, each shape once as
+/// speech and once as a face the decoder heard as silence.
 pub fn avatar_values() -> Vec<f32> {
     let model = from_bytes(MODEL).expect("default model parses");
     let flat: Vec<f32> = shapes().iter().flat_map(|s| s.xy).collect();
-    weights_of_shapes(&avatar_rig(&model), &flat)
+    let count = flat.len() / lipsync_hmm::face::SHAPE_DIMS;
+    let rig = avatar_rig(&model);
+    let mut out = weights_of_shapes(&rig, &flat, &[]);
+    out.extend(weights_of_shapes(&rig, &flat, &vec![1; count]));
+    out
 }
