@@ -18,7 +18,7 @@
 //           the npm package's size only (`npm pack`): updates `sizes.package` of the --out file
 // --only drawn
 //           the drawn mouth of the demo page (bench/drawn.mjs): updates just the `drawn` section
-//           (about two minutes; needs no peers, only the model and, for GRID, --corpus)
+//           (about four minutes; needs no peers, only the model and, for GRID, --corpus)
 // --page-query Q
 //           URL query for the demo page in the drawn-mouth bench (e.g. '?ahead=0.04')
 // --page-dir DIR
@@ -26,7 +26,7 @@
 // --drawn-split S
 //           GRID split the drawn-mouth bench plays (default test; train to tune the drawing)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
-// (git-ignored); the wlipsync profile is copied there from ../shared/peers.
+// (git-ignored). wlipsync's example profile ships in bench/peers/ (MIT, LICENSE-wLipSync.txt).
 import { spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, readdirSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
@@ -38,6 +38,7 @@ import { analyseLatency } from './latency.mjs';
 import { drawnBench } from './drawn.mjs';
 import { drawnLines } from './drawn-report.mjs';
 import { frontEndSection, frontEndLines, printTable, targetsOf } from './report.mjs';
+import { wasmSimdUse } from './wasm-simd.mjs';
 
 const repo = resolve(dirname(fileURLToPath(import.meta.url)), '..');
 const work = join(repo, 'bench/.work');
@@ -211,7 +212,7 @@ const PKG_DIR = 'bench/.work/pkg';
 function sizes(opts) {
   const modelPath = opts.model;
   const wasm = readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm'));
-  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
+  const out = { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length, simd: builtSimd() };
   if (modelPath) {
     const model = readFileSync(modelPath);
     out.modelBytes = model.length;
@@ -235,6 +236,11 @@ function packageSize() {
   console.log(`package ${file}: ${(out.tarballGzipBytes / 1000).toFixed(0)} KB gzipped, ${(out.tarBytes / 1000).toFixed(0)} KB unpacked (model ${(model / 1000).toFixed(0)} KB)`);
   rmSync(dir, { recursive: true, force: true });
   return out;
+}
+
+/** SIMD use of the module just built, read from its code section (bench/wasm-simd.mjs). */
+function builtSimd() {
+  return wasmSimdUse(readFileSync(join(repo, PKG_DIR, 'lipsync_hmm_bg.wasm')));
 }
 
 function buildWasm(opts) {
@@ -266,10 +272,7 @@ async function withBenchPage(opts, body) {
 
 async function browser(opts, inputs) {
   buildWasm(opts);
-  const peers = process.env.LIPSYNC_SHARED_PEERS ?? join(repo, '../shared/peers');
-  const profile = join(peers, 'wlipsync-example-profile.json');
-  if (!existsSync(profile)) throw new Error(`no wlipsync profile at ${profile} (set LIPSYNC_SHARED_PEERS)`);
-  copyFileSync(profile, join(work, 'wlipsync-profile.json'));
+  copyFileSync(join(repo, 'bench/peers/wlipsync-example-profile.json'), join(work, 'wlipsync-profile.json'));
   copyFileSync(opts.model, join(work, 'model.lsm'));
 
   step('wasm in Node (same V8, process CPU time)');
@@ -281,7 +284,7 @@ async function browser(opts, inputs) {
   step('browser: headless Chromium');
   return withBenchPage(opts, async (page) => {
     const soakSeconds = opts.long ? 600 : opts.quick ? 10 : 60;
-    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 3, frontEndRuns: frontEndRuns(opts), soakSeconds };
+    const cfg = opts.quick ? { cpuRuns: 3, perFrameRuns: 1, fileReps: 1, frontEndRuns: frontEndRuns(opts), soakSeconds } : { cpuRuns: 10, perFrameRuns: 3, fileReps: 5, frontEndRuns: frontEndRuns(opts), soakSeconds };
     const result = await page.evaluate((c) => window.runBench(c), cfg);
     result.latency = {};
     for (const kind of ['aah', 'tone']) result.latency[kind] = analyseLatency(result.traces[kind], inputs[kind].bursts, RATE);
@@ -313,7 +316,7 @@ async function frontEndOnly(opts, haveModel) {
   step('front end in wasm, headless Chromium Worker');
   const chromium = await withBenchPage(opts, (page) => page.evaluate((c) => window.runFrontEndBench(c), { runs, withModel: haveModel }));
   load.after = loadavg();
-  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load });
+  const section = frontEndSection({ native: nativeOut, node, chromium, loadAverage: load, simd: builtSimd() });
   const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
   results.frontEnd = section;
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);
@@ -372,13 +375,12 @@ async function main() {
   if (!opts.skip.has('browser') && haveModel) {
     results.browser = await browser(opts, inputs);
     results.sizes = sizes(opts);
-    results.sizes.simd128 = true;
     if (!opts.skip.has('drawn')) results.drawn = await drawn(opts, inputs);
   }
   load.after = loadavg();
   results.machine.loadAverage = load;
   if (results.native || results.browser) {
-    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load });
+    results.frontEnd = frontEndSection({ native: results.native, node: results.browser?.nodeWasm?.frontEnd && { node: results.browser.nodeWasm.node, ...results.browser.nodeWasm.frontEnd }, chromium: results.browser, loadAverage: load, simd: results.sizes?.simd ?? null });
   }
   results.targets = targetsOf(results);
   writeFileSync(opts.out, `${JSON.stringify(results, null, 2)}\n`);

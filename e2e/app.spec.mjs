@@ -8,6 +8,7 @@ import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
 import { REPO_ROOT, cliSynth, maxCsvDifference, parseCsv } from './support/cli.mjs';
 import { mouthPixels } from './support/mouth.mjs';
 import { watchConsole } from './support/live.mjs';
+import { AUDIO_THREAD, processesWith, threadCpuNs, threadsBelow } from './support/threads.mjs';
 
 async function openPage(page) {
   await page.goto('/');
@@ -50,7 +51,7 @@ test('the page and the model load without console errors', async ({ page }) => {
   expect(problems).toEqual([]);
 });
 
-test('microphone: calibration, 25 faces per second, closed mouth in silence, open in speech', async ({ page }) => {
+test('microphone: calibration, 25 decisions per second and faces between, closed mouth in silence, open in speech', async ({ page }) => {
   test.setTimeout(90_000);
   const problems = watchConsole(page);
   await openPage(page);
@@ -61,12 +62,15 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   await expect(page.locator('#latency')).toHaveText(/ms per 40 ms frame/, { timeout: 10_000 });
 
   // One loop of the file (about 10 s), sampling the mouth region meanwhile.
+  const audioThreads = threadsBelow(processesWith(SPEECH_WAV), AUDIO_THREAD);
+  const cpuBefore = audioThreads.map(threadCpuNs);
   const start = await page.evaluate(() => ({ faces: window.lipsync.liveFaces.length, at: performance.now() }));
   const signatures = [];
   for (let i = 0; i < 40; i++) {
     signatures.push(await mouthSignature(page));
     await page.waitForTimeout(250);
   }
+  const cpuAfter = audioThreads.map(threadCpuNs);
   const run = await page.evaluate(() => ({
     faces: window.lipsync.liveFaces,
     levels: window.lipsync.levels(),
@@ -74,7 +78,10 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
     stats: window.lipsync.stats,
     errors: window.lipsync.errors,
   }));
-  const faces = run.faces.slice(start.faces);
+  // The 40 ms decisions (the 25 fps track); between two, provisional faces on the 10 ms grid.
+  const all = run.faces.slice(start.faces);
+  const faces = all.filter((f) => f.final !== false);
+  const provisional = all.length - faces.length;
   // Faces arrive in render-quantum bursts: the rate is taken between the first and last arrival.
   const seconds = (faces.at(-1).at - faces[0].at) / 1000;
   const rate = (faces.length - 1) / seconds;
@@ -97,7 +104,7 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   }
   const mean = (xs) => xs.reduce((a, b) => a + b, 0) / xs.length;
   console.log(
-    `mic: ${rate.toFixed(2)} faces/s over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
+    `mic: ${rate.toFixed(2)} decisions/s and ${provisional} provisional faces over ${seconds.toFixed(1)} s; lip height silence ${mean(silent).toFixed(4)} ` +
       `(${silent.length}) vs speech ${mean(speech).toFixed(4)} (${speech.length}); worklet ${run.stats.sessionMs.toFixed(3)} ms ` +
       `per frame over the session (${run.stats.clock}, of which ${run.stats.postMs.toFixed(3)} ms posting messages)`,
   );
@@ -105,6 +112,9 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   const audioSeconds = (faces.at(-1).contextTime - faces[0].contextTime);
   console.log(`mic: index gaps ${JSON.stringify(gaps.slice(0, 10))}; audio clock ${audioSeconds.toFixed(2)} s for ${faces.length} faces`);
   expect(gaps).toEqual([]);
+  // Three provisional faces (after 10, 20 and 30 ms of the face being built) per decision.
+  expect(provisional).toBeGreaterThan(2.9 * faces.length);
+  expect(provisional).toBeLessThan(3.1 * faces.length);
   expect(run.errors).toEqual([]);
   expect(problems).toEqual([]);
   // 25 +- 1 per second of the audio clock. The wall clock sees fewer when the render thread
@@ -118,12 +128,16 @@ test('microphone: calibration, 25 faces per second, closed mouth in silence, ope
   expect(speech.length).toBeGreaterThan(50);
   expect(mean(silent)).toBeLessThan(0.2 * mean(speech));
   expect(run.stats.dropped).toBe(0);
-  // The worklet's cost per 40 ms, mean over the session (bench/README.md has the benchmark): a
-  // loose ceiling at 10x the 0.1 ms target, as a regression guard. Chromium's worklet only has
-  // Date.now(), whose 1 ms steps make a single reading noisy, so the guard is not closer.
+  // The audio thread's CPU time per 40 ms of audio, from the kernel: Chromium's own graph (about
+  // 0.5 ms in headless Chromium, bench/README.md) plus our processor (0.1-0.35 ms). A loose
+  // ceiling, a regression guard only: the benchmark has the figures. The page's own figure uses
+  // the worklet's Date.now(), which cannot resolve it; it only has to be there.
+  expect(audioThreads.length).toBeGreaterThan(0);
+  const threadMs = cpuAfter.reduce((sum, ns, i) => sum + (ns - cpuBefore[i]) / 1e6, 0) / (audioSeconds / 0.04);
+  console.log(`mic: audio thread CPU ${threadMs.toFixed(3)} ms per 40 ms of audio (${audioThreads.map((t) => t.comm).join(', ')})`);
+  expect(threadMs).toBeLessThan(1.25);
   expect(run.stats.clock).toMatch(/now\(\)/);
   expect(run.stats.frames).toBeGreaterThan(100);
-  expect(run.stats.sessionMs).toBeLessThan(1);
   // The mouth on the canvas moved while speaking, and its opening follows the lip height
   // of the live face drawn (the samples land wherever the load lets them, so the test asks
   // for agreement with the drawn face, not for a fixed fraction of the widest opening seen).

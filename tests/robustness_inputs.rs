@@ -6,7 +6,6 @@
 mod robustness_support;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lipsync_hmm::audio::{decode_bytes, decode_file, AudioError};
@@ -15,49 +14,9 @@ use lipsync_hmm::decoding::{
     realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, Source, SynthError,
 };
 use lipsync_hmm::features::FeatureError;
-use lipsync_hmm::model::{from_bytes, ModelError, FORMAT_VERSION};
+use lipsync_hmm::model::{from_bytes, Model, ModelError, FORMAT_VERSION};
 use lipsync_hmm::smoothing::SmoothingSettings;
 use robustness_support::*;
-
-/// What one run of the command line did.
-struct CliRun {
-    ok: bool,
-    stdout: String,
-    stderr: String,
-}
-
-/// Runs `lipsync` with a deadline, so a hang fails the test instead of stalling it.
-fn lipsync(args: &[&str], deadline: Duration) -> CliRun {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lipsync"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start lipsync");
-    let started = Instant::now();
-    loop {
-        if child.try_wait().expect("poll lipsync").is_some() {
-            break;
-        }
-        if started.elapsed() > deadline {
-            let _ = child.kill();
-            panic!("lipsync {args:?} still running after {deadline:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let out = child.wait_with_output().expect("collect lipsync output");
-    let run = CliRun {
-        ok: out.status.success(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
-    assert!(
-        !run.stderr.contains("panicked"),
-        "lipsync {args:?} panicked: {}",
-        run.stderr
-    );
-    run
-}
 
 /// A directory holding the small model, for command-line runs.
 fn model_dir() -> TempDir {
@@ -112,13 +71,33 @@ fn live(samples: &[f32], rate: u32) -> Vec<FaceFrame> {
     .expect("real-time synthesis")
 }
 
+/// The lip heights the model can show: those of its states, sequence shapes and closed mouth.
+/// Without refiners (as `offline` and `live` decode) every output face is a convex mix of these
+/// shapes (soft output weighs candidates, smoothing weighs neighbours), and lip height is linear
+/// in the shape, so no face opens or closes beyond them.
+fn lip_height_range(model: &Model) -> (f32, f32) {
+    let shapes = model
+        .states
+        .iter()
+        .chain(model.sequences.iter().flatten())
+        .chain(std::iter::once(&model.silence_shape));
+    shapes.fold((f32::MAX, f32::MIN), |(lo, hi), s| {
+        (lo.min(s.lip_height()), hi.max(s.lip_height()))
+    })
+}
+
 fn assert_sane(frames: &[FaceFrame], expected: usize) {
     assert_eq!(frames.len(), expected, "one face per 40 ms");
+    let (lo, hi) = lip_height_range(&tiny_model());
+    let slack = 1e-5 * (hi - lo).max(1e-3);
     for (j, f) in frames.iter().enumerate() {
         assert_eq!(f.index, j as u64);
         assert!(f.shape.is_finite() && f.log_prob.is_finite(), "frame {j}");
-        // A mouth never opens wider than a face: lip height stays within a few eye distances.
-        assert!(f.shape.lip_height().abs() < 2.0, "frame {j}");
+        let h = f.shape.lip_height();
+        assert!(
+            (lo - slack..=hi + slack).contains(&h),
+            "frame {j}: lip height {h} outside the model's range {lo}..{hi}"
+        );
     }
 }
 

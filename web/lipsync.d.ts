@@ -9,6 +9,19 @@ export const FACE_SECONDS: 0.04;
 export const SOURCES: readonly ['silence', 'sequence', 'state'];
 /** The model shipped with the package, resolved relative to the module. */
 export const DEFAULT_MODEL_URL: URL;
+/** Sample rate to create the AudioContext at after a SampleRateError (the browser resamples). */
+export const FALLBACK_SAMPLE_RATE: number;
+/** Longest recording synthesizeFile takes, in seconds. */
+export const MAX_FILE_SECONDS: number;
+
+/** The AudioContext runs at a rate the engine does not take; the model itself is fine. */
+export class SampleRateError extends Error {
+  constructor(rates: { sampleRate: number; min: number; max: number });
+  readonly name: 'SampleRateError';
+  readonly sampleRate: number;
+  readonly min: number;
+  readonly max: number;
+}
 
 /** The 15 Oculus/Meta visemes, in order. */
 export const VISEMES: readonly VisemeName[];
@@ -85,12 +98,19 @@ export interface LipSyncOptions {
   smooth?: boolean;
   /** A compiled engine module (default: `compileEngine()`). */
   wasmModule?: WebAssembly.Module;
+  /** Enables the failure-injection hooks of docs/robustness.md (tests only). */
+  testHooks?: boolean;
 }
 
 export interface LipSyncStats {
+  sessionMs: number;
+  postMs: number;
   meanMs: number;
   p99Ms: number;
+  frames: number;
   batches: number;
+  clock: 'performance.now()' | 'Date.now()';
+  clockStepMs: number;
   dropped: number;
   calibration: number;
 }
@@ -112,6 +132,9 @@ export class LipSyncNode {
   onface: ((face: LiveFace) => void) | null;
   onlevels: ((first: number, levels: Float32Array, count: number) => void) | null;
   onstats: ((stats: LipSyncStats) => void) | null;
+  /** Once per failure, after the failed worklet was replaced; faces restart at 0. */
+  onrestart: ((event: { message: string; restarts: number }) => void) | null;
+  /** Once, if the worklet failed and could not be replaced. */
   onerror: ((message: string) => void) | null;
   connect(destination: AudioNode, output?: number, input?: number): AudioNode;
   connect(destination: AudioParam, output?: number): void;
@@ -135,6 +158,10 @@ export interface SynthesisOptions {
   onprogress?: (fraction: number) => void;
   /** For decoding non-WAV formats. */
   audioContext?: BaseAudioContext;
+  /** The browser's decoding of the same bytes, if the app has it (saves decoding twice). */
+  audioBuffer?: AudioBuffer;
+  /** Cancels: the promise rejects with an AbortError DOMException. */
+  signal?: AbortSignal;
 }
 
 export interface FileSynthesisOptions extends SynthesisOptions {
@@ -154,17 +181,27 @@ export interface SynthesisResult {
   /** Seconds of audio. */
   duration: number;
   decoder: 'rust-wav' | 'browser';
+  /** Why the Rust WAV decoder declined the file, when the browser decoded it instead. */
+  wavError?: string;
 }
 
 /** Offline synthesis in a module Web Worker, with one parsed model. */
 export class OfflineSynthesizer {
   private constructor();
   /** Rejects with `the model cannot be used: <reason>` for a bad model. */
-  static create(model?: Exclude<ModelSource, null>, wasmUrl?: URL | string): Promise<OfflineSynthesizer>;
+  static create(
+    model?: Exclude<ModelSource, null>,
+    wasmUrl?: URL | string,
+    options?: { testHooks?: boolean },
+  ): Promise<OfflineSynthesizer>;
   /** The model's closed-mouth shape. */
   readonly silenceShape: Float32Array;
   readonly avatar: AvatarMapper;
   synthesizeFile(arrayBuffer: ArrayBuffer, options?: SynthesisOptions): Promise<SynthesisResult>;
+  /** A WAV file decoded by the Rust decoder as a mono AudioBuffer of `audioContext`. */
+  decodeWav(arrayBuffer: ArrayBuffer, audioContext: BaseAudioContext, options?: { signal?: AbortSignal }): Promise<AudioBuffer>;
+  /** Test hook (needs `testHooks: true`): the worker's next job dies. */
+  testCrash(): void;
   terminate(): void;
 }
 
@@ -215,6 +252,30 @@ export function faceFromRecord(record: Float32Array, offset?: number): FaceRecor
 export function facesFromTrack(flat: Float32Array, stride?: number): FaceRecord[];
 /** Whether the bytes start like a RIFF/WAVE file. */
 export function isWav(arrayBuffer: ArrayBuffer): boolean;
+/** Mixes an AudioBuffer to mono by averaging its channels. */
+export function mixToMono(buffer: AudioBuffer): { samples: Float32Array; sampleRate: number };
+
+/** Maps the page's clock (performance.now(), ms) onto the worklet's stream clock (seconds). */
+export class StreamClock {
+  reset(): void;
+  /** A face message's `streamTime`, received at page time `at` (ms). */
+  observe(streamTime: number, at: number): void;
+  /** Stream time at page time `at` (ms), or NaN before the first message. */
+  at(at: number): number;
+}
+
+/** The recent live faces, placed at the middle of their audio, for drawing at display rate. */
+export class LiveTrack {
+  /** `horizon`: seconds the drawn mouth may run ahead of the newest face along its motion. */
+  constructor(options?: { horizon?: number });
+  readonly empty: boolean;
+  readonly newestTime: number;
+  reset(): void;
+  push(face: FaceRecord): void;
+  /** The shape at stream time `t` (seconds), interpolated (reused by the next call); null if empty. */
+  shapeAt(t: number): Float32Array | null;
+}
+
 /** Browser decoding of any supported format, mixed to mono. */
 export function decodeToMono(
   arrayBuffer: ArrayBuffer,

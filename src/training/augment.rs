@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 /// How often a perturbation is applied and the range its value is drawn from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Chance {
     /// Share of augmented copies that get it (0 = never, 1 = always).
     pub probability: f64,
@@ -54,7 +55,8 @@ impl Chance {
 
 /// Every augmentation setting. Each perturbation is drawn independently per augmented copy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+// A misspelt key in a settings file is an error, not a silent default.
+#[serde(default, deny_unknown_fields)]
 pub struct AugmentSettings {
     /// Augmented copies of every training clip (the originals are kept as well).
     pub copies: usize,
@@ -157,7 +159,7 @@ impl AugmentSettings {
         ];
         for (name, c, lo, hi) in chances {
             let [a, b] = c.range;
-            if !(0.0..=1.0).contains(&c.probability) || !(lo <= a && a <= b && b <= hi) {
+            if !((0.0..=1.0).contains(&c.probability) && lo <= a && a <= b && b <= hi) {
                 return Err(format!(
                     "augment.{name}: probability {} (0..=1) and range [{a}, {b}] (within [{lo}, {hi}])",
                     c.probability
@@ -165,7 +167,7 @@ impl AugmentSettings {
             }
         }
         let [a, b] = self.reverb_drr_db;
-        if !(a <= b && a >= -30.0 && b <= 40.0) || !(0.0..=1.0).contains(&self.babble_share) {
+        if !(a <= b && a >= -30.0 && b <= 40.0 && (0.0..=1.0).contains(&self.babble_share)) {
             return Err(format!(
                 "augment.reverb_drr_db [{a}, {b}] (within [-30, 40]) or babble_share {} (0..=1)",
                 self.babble_share

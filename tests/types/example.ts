@@ -2,8 +2,9 @@
 // against web/lipsync.d.ts (imported by the package's own name, as an app would).
 import {
   AvatarMapper, BLENDSHAPES, compileEngine, createAvatarMapper, createEyes, createLipSync, decodeToMono,
-  DEFAULT_MODEL_URL, drawFace, FACE_SECONDS, faceFromRecord, facesFromTrack, isWav, LipSyncNode, loadModel,
-  OfflineSynthesizer, resolveModel, SHAPE_LENGTH, SOURCES, supportsEngine, synthesizeFile, VISEMES,
+  DEFAULT_MODEL_URL, drawFace, FACE_SECONDS, FALLBACK_SAMPLE_RATE, faceFromRecord, facesFromTrack, isWav,
+  LipSyncNode, LiveTrack, loadModel, MAX_FILE_SECONDS, mixToMono, OfflineSynthesizer, resolveModel,
+  SampleRateError, SHAPE_LENGTH, SOURCES, StreamClock, supportsEngine, synthesizeFile, VISEMES,
   VRM_EXPRESSIONS,
 } from 'lipsync-hmm';
 import type {
@@ -36,9 +37,19 @@ function vrmValues(weights: AvatarWeights): Array<[VrmExpressionName, number]> {
 
 export async function live(canvas: HTMLCanvasElement, mesh: MorphMesh): Promise<LipSyncNode> {
   if (!supportsEngine()) throw new Error('no WebAssembly SIMD');
-  const ctx = new AudioContext();
+  let ctx = new AudioContext();
   const options: LipSyncOptions = { calibrateSeconds: 0, smooth: true, wasmModule: await compileEngine() };
-  const lipSync = await createLipSync(ctx, options);
+  let lipSync: LipSyncNode;
+  try {
+    lipSync = await createLipSync(ctx, options);
+  } catch (err) {
+    if (!(err instanceof SampleRateError)) throw err;
+    console.warn(err.sampleRate, err.min, err.max);
+    ctx = new AudioContext({ sampleRate: FALLBACK_SAMPLE_RATE });
+    lipSync = await createLipSync(ctx, options);
+  }
+  const clock = new StreamClock();
+  const track = new LiveTrack({ horizon: 0.01 });
   const stream = await navigator.mediaDevices.getUserMedia({ audio: true });
   ctx.createMediaStreamSource(stream).connect(lipSync.input);
   lipSync.connect(ctx.destination);
@@ -46,15 +57,19 @@ export async function live(canvas: HTMLCanvasElement, mesh: MorphMesh): Promise<
   let latest: LiveFace | null = null;
   lipSync.onface = (face) => {
     latest = face;
+    clock.observe(face.streamTime, performance.now());
+    track.push(face);
     driveMesh(mesh, face);
   };
+  lipSync.onrestart = ({ message, restarts }) => console.warn(message, restarts);
   lipSync.onstats = (stats: LipSyncStats) => console.log(stats.meanMs, stats.p99Ms, stats.dropped);
   lipSync.onlevels = (first, levels, count) => console.log(first, levels[0], count);
   lipSync.onerror = (message) => console.error(message);
   const frame = (now: number) => {
     eyes.update(now);
     const context = canvas.getContext('2d');
-    if (context && latest) drawFace(context, latest.shape, eyes);
+    const drawn = track.empty ? null : track.shapeAt(clock.at(now));
+    if (context && latest) drawFace(context, drawn ?? latest.shape, eyes);
     requestAnimationFrame(frame);
   };
   requestAnimationFrame(frame);
@@ -79,6 +94,10 @@ export async function offline(file: File): Promise<string> {
   const record = faceFromRecord(result.track, 0);
   const jaw: BlendshapeName = 'jawOpen';
   const decoded = isWav(bytes) ? null : await decodeToMono(bytes);
+  const mono = mixToMono(new AudioBuffer({ length: 1, sampleRate: 48000 }));
+  const controller = new AbortController();
+  const third = await synthesizeFile(bytes, { signal: controller.signal });
+  console.log(mono.sampleRate, third.wavError, MAX_FILE_SECONDS);
   return [
     result.faces.length * FACE_SECONDS, strongestViseme(result.faces[0]!), vrmValues(result.faces[0]!).length,
     mapper.weigh(record.shape).blendshapes[jaw], withWeights[0]?.vrm.aa, SOURCES.indexOf(record.source),

@@ -3,19 +3,30 @@
 //
 // The page compiles the wasm module once and passes it in processorOptions.module, with the model
 // file's bytes in processorOptions.model (optional: without them only the meter runs). Per
-// quantum nothing is allocated on the Rust side and the JS side reuses its message objects (the
-// clone happens inside postMessage). process() never throws: the first error is reported through
-// the port and the processor goes quiet.
+// quantum nothing is allocated on the Rust side and the JS side reuses its message objects and
+// its views of wasm memory (the clone happens inside postMessage). Faces are copied into one
+// reused record and cloned, not transferred from a pool of buffers: a buffer the page sends back
+// arrives in this scope as a new ArrayBuffer object, so a pool would move the allocation to the
+// return message instead of removing it, and a 61-float clone costs less than that round trip.
+//
+// Failures: process() never throws. Any error (a JS exception or a Rust panic, whose message the
+// panic hook keeps) in the constructor, in reset or in process is reported once through the port
+// as {type: 'error', where, message} and the processor goes quiet (process returns false);
+// lipsync.js then replaces the node. A sample rate the engine does not take is not a failure:
+// 'ready' says so (rateError) and only the meter runs.
 //
 // Timing: every quantum's work (meter, engine, messages) is timed and summed per 40 ms of audio
 // (counted in samples, not by a clock). The clock is performance.now() where the worklet has it;
-// Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, but
-// with the quantum starting at a random point of the millisecond its expected value is the true
-// cost, so the mean over many frames resolves it (the 99th percentile of single frames does not,
-// and the statistics say which clock they used). The page gets both about once a second.
+// Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, whose
+// mean over many frames is the true cost only if quanta start at random points of the
+// millisecond. Timer-driven audio devices (headless Chromium's) start each callback just after a
+// tick, so there the mean reads low or high; the statistics say which clock they used, and
+// bench/README.md measures the cost with the kernel's clock. The page gets them once a second.
 
 import './polyfill.js';
-import { faceStride, initSync, LevelMeter, LiveSynth } from '../pkg/lipsync_hmm.js';
+import {
+  faceStride, initSync, LevelMeter, LiveSynth, sampleRateRange, takePanicMessage,
+} from '../pkg/lipsync_hmm.js';
 
 /** Levels ride on the next face message (one message instead of two: posting costs the audio
  * thread more than the meter). Without faces (no model) a message carries 5 x 10 ms, 20 a
@@ -29,6 +40,13 @@ const STATS_QUANTA = 375;
 const clock = typeof globalThis.performance?.now === 'function'
   ? { now: () => globalThis.performance.now(), name: 'performance.now()', stepMs: 0 }
   : { now: Date.now, name: 'Date.now()', stepMs: 1 };
+
+function describe(err) {
+  // A Rust panic surfaces as `RuntimeError: unreachable`; the hook kept what really happened.
+  const panic = takePanicMessage();
+  if (panic) return `Rust panic: ${panic}`;
+  return err instanceof Error ? `${err.name}: ${err.message}` : String(err);
+}
 
 class LipsyncProcessor extends AudioWorkletProcessor {
   constructor(options) {
@@ -62,13 +80,18 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       type: 'stats', meanMs: 0, p99Ms: 0, frames: 0, batches: 0, dropped: 0, calibration: 1, clock: clock.name, clockStepMs: clock.stepMs,
       sessionMs: 0, postMs: 0,
     };
+    this.facesView = null;
     this.port.onmessage = (event) => this.onMessage(event.data);
     try {
       const opts = options?.processorOptions ?? {};
       const module = opts.module;
+      this.testHooks = opts.testHooks === true;
       if (!(module instanceof WebAssembly.Module)) {
         throw new TypeError('processorOptions.module must be a compiled WebAssembly.Module');
       }
+      // Every processor of this AudioWorkletGlobalScope shares one wasm instance. A trap leaves
+      // the frames it unwound through allocated on the wasm stack (a few KB of its 1 MB) and the
+      // panicking object borrowed; a new processor builds new engine objects and goes on.
       const wasm = initSync({ module });
       this.memory = wasm.memory;
       this.meter = new LevelMeter(Math.round(sampleRate));
@@ -80,7 +103,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, streamTime: 0, calibration: 1, record: this.faceRecord,
         levelsFirst: 0, levelsCount: 0, levels: this.batch,
       };
-      if (opts.model instanceof Uint8Array) {
+      const [minRate, maxRate] = sampleRateRange();
+      const rate = Math.round(sampleRate);
+      let rateError = null;
+      if (rate < minRate || rate > maxRate) {
+        rateError = { sampleRate: rate, min: minRate, max: maxRate };
+      } else if (opts.model instanceof Uint8Array) {
         // A bad model leaves the meter running; the page hears about it once.
         try {
           this.modelBytes = opts.model;
@@ -92,7 +120,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         }
       }
       this.refreshView();
-      this.port.postMessage({ type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null });
+      this.port.postMessage({
+        type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null, rateError,
+      });
     } catch (err) {
       this.fail(err, 'constructor');
     }
@@ -106,6 +136,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.synthPtr = this.synth.input_ptr();
     this.synthCapacity = this.synth.input_capacity();
     this.synthView = null;
+    this.facesView = null;
     this.refreshView();
   }
 
@@ -116,6 +147,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     }
     if (this.synth && (this.synthView === null || this.synthView.buffer !== this.memory.buffer)) {
       this.synthView = new Float32Array(this.memory.buffer, this.synthPtr, this.synthCapacity);
+    }
+    if (this.synth && (this.facesView === null || this.facesView.buffer !== this.memory.buffer)) {
+      // The face buffer never moves (it is allocated once at its full size), so one view of all
+      // of wasm memory from its address on serves every call.
+      const ptr = this.synth.faces_ptr();
+      this.facesView = new Float32Array(this.memory.buffer, ptr, (this.memory.buffer.byteLength - ptr) >> 2);
     }
   }
 
@@ -141,6 +178,11 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.timing.totalMs = 0;
         this.timing.postMs = 0;
         this.timing.totalFrames = 0;
+      } else if (data?.type === 'test-panic' && this.testHooks) {
+        this.meter.panic_on_next_process();
+      } else if (data?.type === 'test-overflow' && this.testHooks && this.synth) {
+        // The engine clamps the block and counts it; the next statistics show it.
+        this.synth.process(this.synthCapacity + 1);
       }
     } catch (err) {
       this.fail(err, 'reset');
@@ -202,9 +244,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   postFaces(count) {
     // A face may have made wasm memory grow in principle; the views are checked first.
     this.refreshView();
-    const all = new Float32Array(this.memory.buffer, this.synth.faces_ptr(), count * this.stride);
+    const all = this.facesView;
+    const record = this.faceRecord;
     for (let i = 0; i < count; i++) {
-      this.faceRecord.set(all.subarray(i * this.stride, (i + 1) * this.stride));
+      // An element loop: subarray() would make a view object per face.
+      const base = i * this.stride;
+      for (let k = 0; k < this.stride; k++) record[k] = all[base + k];
       const index = this.faceRecord[0];
       this.faceMessage.index = index;
       this.faceMessage.time = index * 0.04;
@@ -272,8 +317,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   fail(err, where) {
     if (this.failed) return;
     this.failed = true;
-    const message = err instanceof Error ? `${err.name}: ${err.message}` : String(err);
-    this.port.postMessage({ type: 'error', where, message, stack: err?.stack ?? '' });
+    // The engine objects are left to their finalizers: free() on the one that panicked would
+    // trap again (it stays borrowed), the finalizer path only drops the reference.
+    this.port.postMessage({ type: 'error', where, message: describe(err), stack: err?.stack ?? '' });
   }
 }
 
