@@ -3,8 +3,10 @@
 
 import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
 import { LiveTrack, StreamClock } from './live-track.js';
+import { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS } from './avatar.js';
 
 export { createEyes, drawFace, LiveTrack, SHAPE_LENGTH, StreamClock };
+export { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS };
 
 /** Seconds of audio one face covers (25 faces per second). */
 export const FACE_SECONDS = 0.04;
@@ -14,6 +16,8 @@ export const SOURCES = ['silence', 'sequence', 'state'];
 const HEADER = 7;
 
 const DEFAULT_WASM_URL = new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url);
+/** The model shipped with the package (served at /models/ next to the demo page). */
+export const DEFAULT_MODEL_URL = new URL('../models/default.lsm', import.meta.url);
 const modules = new Map();
 
 // The smallest module using a SIMD instruction (a function returning i32x4.splat(0)): the
@@ -53,6 +57,19 @@ export async function loadModel(url) {
   const response = await fetch(url);
   if (!response.ok) throw new Error(`could not load the model ${url}: HTTP ${response.status}`);
   return new Uint8Array(await response.arrayBuffer());
+}
+
+/**
+ * The .lsm bytes of a `model` option: bytes as given (Uint8Array, ArrayBuffer or another view),
+ * a URL or string fetched, `undefined` the default model, `null` none.
+ */
+export async function resolveModel(model) {
+  if (model === null) return null;
+  if (model === undefined) return loadModel(DEFAULT_MODEL_URL);
+  if (typeof model === 'string' || model instanceof URL) return loadModel(model);
+  if (model instanceof ArrayBuffer) return new Uint8Array(model);
+  if (ArrayBuffer.isView(model)) return new Uint8Array(model.buffer, model.byteOffset, model.byteLength);
+  throw new TypeError('model must be the .lsm bytes (Uint8Array or ArrayBuffer), a URL, null or undefined');
 }
 
 /** One face record (a Float32Array slice) as an object; `shape` is a copy of its 54 numbers. */
@@ -173,6 +190,7 @@ export class LipSyncNode {
       face.contextTime = data.contextTime;
       face.streamTime = data.streamTime;
       face.calibration = data.calibration;
+      this.avatar?.attach([face]);
       this.onface(face);
     } else if (data.type === 'levels') {
       if (data.epoch === this.epoch) this.onlevels?.(data.first, data.levels, data.count);
@@ -267,10 +285,13 @@ export class LipSyncNode {
 export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, wasmModule, testHooks = false } = {}) {
   const module = wasmModule ?? (await compileEngine());
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
-  const bytes = model ? new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength) : null;
+  const bytes = await resolveModel(model);
   const spawn = (engine) => spawnProcessor(audioContext, { module, model: bytes, testHooks, ...engine });
   const engine = { calibrateSeconds, smooth };
-  return new LipSyncNode(audioContext, spawn, await spawn(engine), engine);
+  const lipSync = new LipSyncNode(audioContext, spawn, await spawn(engine), engine);
+  /** Sets face.visemes, .blendshapes and .vrm (null without a model). */
+  lipSync.avatar = bytes ? await createAvatarMapper(bytes, module) : null;
+  return lipSync;
 }
 
 function abortError() {
@@ -286,10 +307,13 @@ function abortError() {
 export class OfflineSynthesizer {
   /** Resolves when the model is parsed; rejects with the model's own message if it is bad. */
   static async create(model, wasmUrl = DEFAULT_WASM_URL, { testHooks = false } = {}) {
-    const bytes = new Uint8Array(model instanceof ArrayBuffer ? model : model.buffer, model.byteOffset ?? 0, model.byteLength).slice();
+    const source = await resolveModel(model);
+    if (!source) throw new TypeError('OfflineSynthesizer.create: a model is required');
+    const bytes = source.slice();
     const synthesizer = new OfflineSynthesizer(bytes, String(wasmUrl), testHooks);
     try {
       await synthesizer.started;
+      synthesizer.avatar = await createAvatarMapper(bytes, await compileEngine(wasmUrl));
     } catch (err) {
       synthesizer.terminate();
       throw err;
@@ -454,6 +478,7 @@ export class OfflineSynthesizer {
       duration = samples.length / sampleRate;
     }
     const faces = facesFromTrack(result.faces, result.stride);
+    this.avatar.attach(faces);
     duration ??= faces.length * FACE_SECONDS;
     return { faces, track: result.faces, stride: result.stride, csv: result.csv, ms: result.ms, duration, decoder, wavError };
   }
@@ -487,16 +512,25 @@ export class OfflineSynthesizer {
 }
 
 const synthesizers = new WeakMap();
+const synthesizersByUrl = new Map();
+const defaultModelKey = {};
 
 /**
- * One-call offline synthesis: `options.model` is the .lsm bytes (a worker per model object is
- * kept and reused). Other options as OfflineSynthesizer.synthesizeFile.
+ * One-call offline synthesis: `options.model` is the .lsm bytes or URL (default: the packaged
+ * model); a worker per model object is kept and reused. Other options as
+ * OfflineSynthesizer.synthesizeFile.
  */
 export async function synthesizeFile(arrayBuffer, options = {}) {
   const { model } = options;
-  if (!model) throw new TypeError('synthesizeFile: options.model (the .lsm bytes) is required');
-  if (!synthesizers.has(model)) synthesizers.set(model, OfflineSynthesizer.create(model));
-  const synthesizer = await synthesizers.get(model);
+  if (model === null) throw new TypeError('synthesizeFile: options.model is null (omit it for the default model)');
+  const key = model ?? defaultModelKey;
+  const cache = typeof key === 'string' ? synthesizersByUrl : synthesizers;
+  if (!cache.has(key)) {
+    const created = OfflineSynthesizer.create(model);
+    created.catch(() => cache.delete(key));
+    cache.set(key, created);
+  }
+  const synthesizer = await cache.get(key);
   return synthesizer.synthesizeFile(arrayBuffer, options);
 }
 
