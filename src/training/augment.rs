@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 /// How often a perturbation is applied and the range its value is drawn from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Chance {
     /// Share of augmented copies that get it (0 = never, 1 = always).
     pub probability: f64,
@@ -54,7 +55,8 @@ impl Chance {
 
 /// Every augmentation setting. Each perturbation is drawn independently per augmented copy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+// A misspelt key in a settings file is an error, not a silent default.
+#[serde(default, deny_unknown_fields)]
 pub struct AugmentSettings {
     /// Augmented copies of every training clip (the originals are kept as well).
     pub copies: usize,
@@ -157,7 +159,7 @@ impl AugmentSettings {
         ];
         for (name, c, lo, hi) in chances {
             let [a, b] = c.range;
-            if !(0.0..=1.0).contains(&c.probability) || !(lo <= a && a <= b && b <= hi) {
+            if !((0.0..=1.0).contains(&c.probability) && lo <= a && a <= b && b <= hi) {
                 return Err(format!(
                     "augment.{name}: probability {} (0..=1) and range [{a}, {b}] (within [{lo}, {hi}])",
                     c.probability
@@ -165,7 +167,7 @@ impl AugmentSettings {
             }
         }
         let [a, b] = self.reverb_drr_db;
-        if !(a <= b && a >= -30.0 && b <= 40.0) || !(0.0..=1.0).contains(&self.babble_share) {
+        if !(a <= b && a >= -30.0 && b <= 40.0 && (0.0..=1.0).contains(&self.babble_share)) {
             return Err(format!(
                 "augment.reverb_drr_db [{a}, {b}] (within [-30, 40]) or babble_share {} (0..=1)",
                 self.babble_share
@@ -255,13 +257,7 @@ pub fn draw_recipe(
 
 /// Applies `recipe` to `clips[index]` (the babble talkers come from `clips`). The noise and the
 /// room draw from a generator of their own, seeded like the recipe.
-pub fn apply_recipe(
-    recipe: &Recipe,
-    clips: &[Clip],
-    index: usize,
-    copy: usize,
-    seed: u64,
-) -> Clip {
+pub fn apply_recipe(recipe: &Recipe, clips: &[Clip], index: usize, copy: usize, seed: u64) -> Clip {
     let clip = &clips[index];
     let rate = clip.audio.sample_rate;
     let mut rng = seeded_rng(seed, &format!("augment-signal/{copy}/{}", clip.info.id));
@@ -467,11 +463,17 @@ mod tests {
             let disagree = (0..n).filter(|&j| sound[j] != open[j]).count();
             // Only boundary frames, where a burst edge falls inside a frame, may disagree.
             let edges = (1..n).filter(|&j| open[j] != open[j - 1]).count();
-            assert!(disagree <= edges, "{tempo}: {disagree} frames out of step ({edges} edges)");
+            assert!(
+                disagree <= edges,
+                "{tempo}: {disagree} frames out of step ({edges} edges)"
+            );
             // And the bursts really moved: the original's 10th burst starts at frame 185.
             let first_open_after = |t: f64| (0..n).find(|&j| open[j] && j as f64 >= t).unwrap();
             let shifted = first_open_after(180.0 / tempo - 2.0);
-            assert!((shifted as f64 - 185.0 / tempo).abs() <= 1.0, "{tempo}: {shifted}");
+            assert!(
+                (shifted as f64 - 185.0 / tempo).abs() <= 1.0,
+                "{tempo}: {shifted}"
+            );
         }
     }
 
@@ -544,7 +546,10 @@ mod tests {
         let r = draw_recipe(&s, 0, 0, "x", 5);
         assert!(r.tempo.is_none() && r.noise.is_none() && r.reverb.is_none() && r.eq.is_empty());
         assert!(AugmentSettings::default().only(&["vltp"]).is_err());
-        assert_eq!(AugmentSettings::default().only(&["all"]).unwrap(), AugmentSettings::default());
+        assert_eq!(
+            AugmentSettings::default().only(&["all"]).unwrap(),
+            AugmentSettings::default()
+        );
     }
 
     #[test]
