@@ -11,13 +11,13 @@ import { parseCsv } from './support/cli.mjs';
 
 const ALAW_WAV = join(ARTIFACTS, 'speech-alaw.wav');
 const FLOAT64_WAV = join(ARTIFACTS, 'speech-f64.wav');
-/** Six times the test speech (about a minute): long enough to cancel or overtake. */
+/** 18 times the test speech (3 minutes, seconds to synthesise): long enough to cancel or overtake. */
 const LONG_WAV = join(ARTIFACTS, 'speech-long.wav');
 
 test.beforeAll(() => {
   execFileSync('sox', [SPEECH_WAV, '-e', 'a-law', '-b', '8', ALAW_WAV]);
   execFileSync('sox', [SPEECH_WAV, '-e', 'floating-point', '-b', '64', FLOAT64_WAV]);
-  execFileSync('sox', [SPEECH_WAV, SPEECH_WAV, SPEECH_WAV, SPEECH_WAV, SPEECH_WAV, SPEECH_WAV, LONG_WAV]);
+  execFileSync('sox', [...Array(18).fill(SPEECH_WAV), LONG_WAV]);
 });
 
 /** Console errors and uncaught page errors. */
