@@ -1,12 +1,15 @@
 //! `lipsync synth`.
 
-use super::{read_model, CliError};
+use super::{options, read_model, CliError};
 use crate::audio::decode::decode_file;
 use crate::decoding::{
     run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
 };
 use crate::features::Normalisation;
-use crate::output::{mouth_cues, to_csv, to_json, to_rhubarb_json, to_rhubarb_tsv, ShapeStats};
+use crate::output::{
+    avatar_rig, mouth_cues, to_avatar_csv, to_avatar_json, to_csv, to_json, to_rhubarb_json,
+    to_rhubarb_tsv, AvatarKind, ShapeStats,
+};
 use crate::smoothing::SmoothingSettings;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -25,6 +28,12 @@ enum Format {
     Rhubarb,
     /// Rhubarb Lip Sync TSV mouth cues.
     RhubarbTsv,
+    /// The 15 Oculus/Meta viseme weights per face (JSON for a .json --out, else CSV).
+    Visemes,
+    /// ARKit mouth and jaw blend shapes per face (JSON for a .json --out, else CSV).
+    Blendshapes,
+    /// VRM 1.0 mouth expressions per face (JSON for a .json --out, else CSV).
+    Vrm,
 }
 
 /// Arguments of `lipsync synth`.
@@ -39,11 +48,11 @@ pub struct SynthArgs {
     #[arg(long)]
     realtime: bool,
     /// Offline search: the paper's bounded level building or the exact search.
-    #[arg(long, value_enum, default_value = "exact")]
+    #[arg(long, value_enum, default_value = "exact", conflicts_with = "realtime")]
     search: Search,
     /// Real time: calibrate the means and the silence threshold on the first SECONDS of input,
     /// the face moving meanwhile (from the model's stream priors); default adaptive means.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", requires = "realtime", value_parser = options::positive)]
     calibrate: Option<f32>,
     /// Real time: the paper's calibration, which waits: the first SECONDS of input calibrate
     /// and the mouth stays closed until they are over.
@@ -51,7 +60,8 @@ pub struct SynthArgs {
         long,
         value_name = "SECONDS",
         requires = "realtime",
-        conflicts_with = "calibrate"
+        conflicts_with = "calibrate",
+        value_parser = options::positive
     )]
     calibrate_wait: Option<f32>,
     /// Real time with the live worklet's low-latency options (faces decoded without waiting for
@@ -60,18 +70,18 @@ pub struct SynthArgs {
     low_latency: bool,
     /// Output the posterior-weighted mean of each line's candidates at this temperature (nats per
     /// acoustic frame) instead of the winner's shape; 0 gives the paper's hard decision.
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_SOFT_TEMPERATURE, value_parser = options::non_negative)]
     soft: f32,
     /// A face frame is voiced when at least this many of its 4 acoustic frames are above the
     /// silence threshold (the paper: 2).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_VOICED_MIN, value_parser = options::voiced_min)]
     voiced_min: usize,
     /// Offline: silent gaps inside speech of at most this many 40 ms faces are decoded as
     /// voice (the paper: 0).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_BRIDGE_FACES, conflicts_with = "realtime")]
     bridge: usize,
     /// Real time: silent faces after voice still decoded as voice (the paper: 0).
-    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES)]
+    #[arg(long, default_value_t = crate::decoding::DEFAULT_HANGOVER_FACES, requires = "realtime")]
     hangover: usize,
     /// Turn smoothing off.
     #[arg(long)]
@@ -148,6 +158,27 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
     }
 }
 
+fn out_is_json(args: &SynthArgs) -> bool {
+    args.out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+}
+
+/// The avatar track of `frames` in the weights `kind`, JSON or CSV by the --out extension.
+fn avatar_text(
+    args: &SynthArgs,
+    frames: &[FaceFrame],
+    kind: AvatarKind,
+) -> Result<String, CliError> {
+    let rig = avatar_rig(&read_model(&args.model)?);
+    Ok(if out_is_json(args) {
+        to_avatar_json(frames, &rig, kind)
+    } else {
+        to_avatar_csv(frames, &rig, kind)
+    })
+}
+
 pub fn run(args: SynthArgs) -> Result<(), CliError> {
     let format = args.format.unwrap_or_else(|| {
         match args
@@ -175,6 +206,9 @@ pub fn run(args: SynthArgs) -> Result<(), CliError> {
                 to_rhubarb_tsv(&cues)
             }
         }
+        Format::Visemes => avatar_text(&args, &frames, AvatarKind::Visemes)?,
+        Format::Blendshapes => avatar_text(&args, &frames, AvatarKind::Blendshapes)?,
+        Format::Vrm => avatar_text(&args, &frames, AvatarKind::Vrm)?,
     };
     std::fs::write(&args.out, text).map_err(|e| CliError::at(&args.out, e))?;
     let voiced = frames

@@ -140,9 +140,14 @@ pub enum EvalError {
         /// Cause.
         source: SynthError,
     },
-    /// The real-time front end refused its settings.
-    #[error("real-time front end: {0}")]
-    Features(#[from] FeatureError),
+    /// The real-time front end refused a clip (or the clip calibrating it).
+    #[error("clip {clip}: real-time front end: {source}")]
+    Realtime {
+        /// Clip id.
+        clip: String,
+        /// Cause.
+        source: FeatureError,
+    },
     /// Nothing to evaluate.
     #[error("no test clips")]
     NoClips,
@@ -283,7 +288,11 @@ pub fn evaluate(
                 c.audio.sample_rate,
                 norm,
                 realtime_options(settings),
-            )?;
+            )
+            .map_err(|source| EvalError::Realtime {
+                clip: c.info.id.clone(),
+                source,
+            })?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok(score(i, &shapes, Some(&sources)))
@@ -348,6 +357,10 @@ fn cold_start(
     options: RealtimeOptions,
 ) -> Result<(Vec<FaceFrame>, Option<f64>), EvalError> {
     let (samples, rate) = (&clip.audio.samples, clip.audio.sample_rate);
+    let refused = |source| EvalError::Realtime {
+        clip: clip.info.id.clone(),
+        source,
+    };
     let faces =
         (samples.len() as u64 * crate::face::FACE_FPS as u64).div_ceil(rate.max(1) as u64) as usize;
     let mut synth = RealtimeSynth::new(
@@ -358,7 +371,8 @@ fn cold_start(
             fine_grid: false,
             ..options
         },
-    )?;
+    )
+    .map_err(refused)?;
     let mut live: Vec<LiveFace> = Vec::with_capacity(faces + 4);
     let mut push = |synth: &mut RealtimeSynth, block: &[f32]| {
         synth.push_live(block, &mut |f: &LiveFace| {
@@ -379,7 +393,7 @@ fn cold_start(
         }
     }
     live.truncate(faces);
-    let analysis = features::analyse(samples, rate, &model.frontend)?;
+    let analysis = features::analyse(samples, rate, &model.frontend).map_err(refused)?;
     let lag = match analysis.voiced.iter().position(|&v| v) {
         None => Some(0.0),
         Some(k) => {
@@ -415,7 +429,7 @@ fn calibration_from(
     test: &[Clip],
     i: usize,
     cfg: &features::FrontEndConfig,
-) -> Result<Normalisation, FeatureError> {
+) -> Result<Normalisation, EvalError> {
     let speaker = &test[i].info.speaker;
     let n = test.len();
     let other = (1..n)
@@ -423,7 +437,12 @@ fn calibration_from(
         .find(|&k| &test[k].info.speaker == speaker)
         .unwrap_or(i);
     let c = &test[other];
-    let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg)?;
+    let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg).map_err(|source| {
+        EvalError::Realtime {
+            clip: c.info.id.clone(),
+            source,
+        }
+    })?;
     Ok(Normalisation::Fixed {
         means: a.means,
         threshold: a.threshold,
