@@ -6,8 +6,9 @@
 import { expect, test } from '@playwright/test';
 import { execFileSync } from 'node:child_process';
 import { join } from 'node:path';
-import { ARTIFACTS, SPEECH_WAV } from './support/audio.mjs';
+import { ARTIFACTS, pearson, SPEECH_WAV } from './support/audio.mjs';
 import { parseCsv } from './support/cli.mjs';
+import { watchConsole } from './support/live.mjs';
 
 const ALAW_WAV = join(ARTIFACTS, 'speech-alaw.wav');
 const FLOAT64_WAV = join(ARTIFACTS, 'speech-f64.wav');
@@ -20,38 +21,12 @@ test.beforeAll(() => {
   execFileSync('sox', [...Array(18).fill(SPEECH_WAV), LONG_WAV]);
 });
 
-/** Console errors and uncaught page errors. */
-function watchConsole(page) {
-  const problems = [];
-  page.on('console', (msg) => {
-    if (msg.type() === 'error') problems.push(msg.text());
-  });
-  page.on('pageerror', (err) => problems.push(String(err)));
-  return problems;
-}
-
 async function openPage(page, query = '') {
   await page.goto(`/${query}`);
   await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
 }
 
 const liveFaceCount = (page) => page.evaluate(() => window.lipsync.liveFaces.length);
-
-function pearson(xs, ys) {
-  const n = Math.min(xs.length, ys.length);
-  const mean = (v) => v.slice(0, n).reduce((a, b) => a + b, 0) / n;
-  const mx = mean(xs);
-  const my = mean(ys);
-  let sxy = 0;
-  let sxx = 0;
-  let syy = 0;
-  for (let i = 0; i < n; i++) {
-    sxy += (xs[i] - mx) * (ys[i] - my);
-    sxx += (xs[i] - mx) ** 2;
-    syy += (ys[i] - my) ** 2;
-  }
-  return sxy / Math.sqrt(sxx * syy);
-}
 
 function lipHeights(csv) {
   const { header, rows } = parseCsv(csv);
@@ -160,7 +135,9 @@ for (const [label, path, decoder] of [['an A-law', ALAW_WAV, 'browser'], ['a 64-
     if (decoder === 'browser') expect(other.wavError).toBeTruthy();
     else expect(other.wavError).toBeNull();
     expect(Math.abs(other.faces - pcm.faces)).toBeLessThanOrEqual(1);
-    const r = pearson(lipHeights(pcm.csv), lipHeights(other.csv));
+    const [a, b] = [lipHeights(pcm.csv), lipHeights(other.csv)];
+    const n = Math.min(a.length, b.length);
+    const r = pearson(a.slice(0, n), b.slice(0, n));
     console.log(`${name} vs the 16-bit PCM file: lip height r = ${r.toFixed(3)}`);
     expect(r).toBeGreaterThan(0.9);
     expect(await page.evaluate(() => window.lipsync.errors)).toEqual([]);

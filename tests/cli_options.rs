@@ -216,23 +216,33 @@ fn eval_errors_name_the_clip_or_the_file() {
     );
 }
 
-fn train_with_settings(tag: &str, json: &str) -> (CliRun, PathBuf) {
-    let dir = TempDir::new(tag);
+/// `lipsync train` on the corpus in `dir` with `json` as its settings file; returns the run,
+/// the settings path and the model path.
+fn train_in(dir: &TempDir, json: &str, extra: &[&str]) -> (CliRun, PathBuf, PathBuf) {
     let settings = dir.join("settings.json");
     std::fs::write(&settings, json).expect("write settings");
     let out = dir.join("model.lsm");
-    let run = lipsync(
-        &[
-            "train",
-            "--corpus",
-            dir.path().to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-            "--settings",
-            settings.to_str().expect("utf-8"),
-        ],
-        DEADLINE,
+    let (corpus, out_arg, settings_arg) = (
+        dir.path().to_str().expect("utf-8"),
+        out.to_str().expect("utf-8"),
+        settings.to_str().expect("utf-8"),
     );
+    let mut args = vec![
+        "train",
+        "--corpus",
+        corpus,
+        "--out",
+        out_arg,
+        "--settings",
+        settings_arg,
+    ];
+    args.extend_from_slice(extra);
+    (lipsync(&args, DEADLINE), settings, out)
+}
+
+fn train_with_settings(tag: &str, json: &str) -> (CliRun, PathBuf) {
+    let dir = TempDir::new(tag);
+    let (run, settings, out) = train_in(&dir, json, &[]);
     assert!(!out.exists(), "a model was written");
     (run, settings)
 }
@@ -266,7 +276,6 @@ fn unknown_keys_in_train_settings_are_refused() {
 fn known_train_settings_keys_still_train() {
     let dir = TempDir::new("cli-settings-ok");
     write_corpus(dir.path(), 6);
-    let settings = dir.join("settings.json");
     let json = serde_json::json!({
         "codebook_sizes": [8, 8, 8, 8, 8],
         "vq_max_samples": 4000,
@@ -278,21 +287,7 @@ fn known_train_settings_keys_still_train() {
         "max_windows": 30,
         "hmm": {"max_iterations": 5}
     });
-    std::fs::write(&settings, json.to_string()).expect("write settings");
-    let out = dir.join("model.lsm");
-    let run = lipsync(
-        &[
-            "train",
-            "--corpus",
-            dir.path().to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-            "--settings",
-            settings.to_str().expect("utf-8"),
-            "--no-refine",
-        ],
-        DEADLINE,
-    );
+    let (run, _, out) = train_in(&dir, &json.to_string(), &["--no-refine"]);
     assert!(run.ok, "{}", run.stderr);
     assert!(out.exists());
 }
