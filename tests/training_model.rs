@@ -261,7 +261,11 @@ fn augmented_training_is_reproducible_from_its_seed_and_recorded_in_the_model() 
     let loaded = from_bytes(&bytes).unwrap();
     let stored: TrainSettings = serde_json::from_str(&loaded.provenance.settings_json).unwrap();
     assert_eq!(stored.augment, augmented(5).augment);
-    assert!(loaded.provenance.corpus.contains("1 augmented copies"), "{}", loaded.provenance.corpus);
+    assert!(
+        loaded.provenance.corpus.contains("1 augmented copies"),
+        "{}",
+        loaded.provenance.corpus
+    );
 }
 
 #[test]

@@ -92,7 +92,10 @@ fn parse_conditions(names: &[String]) -> Result<Vec<Condition>, CliError> {
         if name.trim() == "standard" {
             out.extend(crate::eval::conditions::STANDARD);
         } else {
-            out.push(Condition::parse(name).map_err(|e| CliError::Message(format!("--conditions: {e}")))?);
+            out.push(
+                Condition::parse(name)
+                    .map_err(|e| CliError::Message(format!("--conditions: {e}")))?,
+            );
         }
     }
     Ok(out)
@@ -159,7 +162,9 @@ fn score_conditions(
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let conditions = parse_conditions(&args.conditions)?;
     if conditions.is_empty() && args.conditions_out.is_some() {
-        return Err(CliError::Message("--conditions-out needs --conditions".into()));
+        return Err(CliError::Message(
+            "--conditions-out needs --conditions".into(),
+        ));
     }
     let model = read_model(&args.model)?;
     let (test, _) = load_split(&args.corpus, Split::Test)?;
@@ -241,14 +246,24 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     if conditions.is_empty() {
         return Ok(());
     }
-    let rows = score_conditions(&model, &test, &conditions, args.condition_seed, &report, &settings)?;
+    let rows = score_conditions(
+        &model,
+        &test,
+        &conditions,
+        args.condition_seed,
+        &report,
+        &settings,
+    )?;
     println!();
     println!("| condition (seed {}) | exact-offline lip-height r | real-time lip-height r | exact-offline lip-width r |", args.condition_seed);
     println!("|---|---|---|---|");
     for r in &rows {
         println!(
             "| {} | {:.3} | {:.3} | {:.3} |",
-            r.condition, r.exact_offline_lip_height_r, r.realtime_lip_height_r, r.exact_offline_lip_width_r
+            r.condition,
+            r.exact_offline_lip_height_r,
+            r.realtime_lip_height_r,
+            r.exact_offline_lip_width_r
         );
     }
     if let Some(p) = &args.conditions_out {

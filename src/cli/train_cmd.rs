@@ -123,7 +123,10 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
     if let Some(names) = &args.augment {
         let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
         let base = s.augment.take().unwrap_or_default();
-        s.augment = Some(base.only(&names).map_err(|e| CliError::Message(format!("--augment: {e}")))?);
+        s.augment = Some(
+            base.only(&names)
+                .map_err(|e| CliError::Message(format!("--augment: {e}")))?,
+        );
     }
     match (&mut s.augment, args.augment_copies, args.augment_seed) {
         (Some(a), copies, seed) => {
@@ -131,11 +134,10 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             a.seed = seed.unwrap_or(a.seed);
         }
         (None, None, None) => {}
-        (None, _, _) => {
-            return Err(CliError::Message(
-                "--augment-copies and --augment-seed need --augment or a settings file with `augment`".into(),
-            ))
-        }
+        (None, _, _) => return Err(CliError::Message(
+            "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
+                .into(),
+        )),
     }
     if args.no_refine {
         s.refine = None;

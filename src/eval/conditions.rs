@@ -112,8 +112,12 @@ impl Condition {
                 }
                 _ => wrong("room:RT60:DRR with RT60 in 0.01..3 s"),
             },
-            "white" => one(&numbers).map_or_else(|| wrong("white:SNR"), |s| Ok(Condition::WhiteNoise(s))),
-            "babble" => one(&numbers).map_or_else(|| wrong("babble:SNR"), |s| Ok(Condition::Babble(s))),
+            "white" => {
+                one(&numbers).map_or_else(|| wrong("white:SNR"), |s| Ok(Condition::WhiteNoise(s)))
+            }
+            "babble" => {
+                one(&numbers).map_or_else(|| wrong("babble:SNR"), |s| Ok(Condition::Babble(s)))
+            }
             "gain" => one(&numbers).map_or_else(|| wrong("gain:DB"), |d| Ok(Condition::Gain(d))),
             _ => wrong("one of the known conditions"),
         }
@@ -210,16 +214,28 @@ mod tests {
     #[test]
     fn noise_conditions_hit_their_snr_and_keep_the_faces() {
         let clips: Vec<Clip> = (0..3).map(|i| clip(&format!("c{i}"), i as f32)).collect();
-        for c in [Condition::WhiteNoise(10.0), Condition::Babble(10.0), Condition::WhiteNoise(5.0)] {
+        for c in [
+            Condition::WhiteNoise(10.0),
+            Condition::Babble(10.0),
+            Condition::WhiteNoise(5.0),
+        ] {
             let out = c.apply(&clips, 1);
             for (o, i) in out.iter().zip(&clips) {
-                let added: Vec<f32> =
-                    o.audio.samples.iter().zip(&i.audio.samples).map(|(a, b)| a - b).collect();
+                let added: Vec<f32> = o
+                    .audio
+                    .samples
+                    .iter()
+                    .zip(&i.audio.samples)
+                    .map(|(a, b)| a - b)
+                    .collect();
                 let target = match c {
                     Condition::WhiteNoise(s) | Condition::Babble(s) => s,
                     _ => unreachable!(),
                 };
-                assert!((snr_db(&i.audio.samples, &added) - target).abs() < 0.01, "{c}");
+                assert!(
+                    (snr_db(&i.audio.samples, &added) - target).abs() < 0.01,
+                    "{c}"
+                );
                 assert_eq!(o.faces, i.faces);
                 assert_eq!(o.info, i.info);
             }
@@ -233,7 +249,11 @@ mod tests {
         for c in STANDARD {
             let a = c.apply(&clips, 7);
             assert_eq!(a, c.apply(&clips, 7), "{c}");
-            assert_eq!(a[0].audio.samples.len(), clips[0].audio.samples.len(), "{c}");
+            assert_eq!(
+                a[0].audio.samples.len(),
+                clips[0].audio.samples.len(),
+                "{c}"
+            );
             let random = matches!(
                 c,
                 Condition::WhiteNoise(_) | Condition::Babble(_) | Condition::Room { .. }

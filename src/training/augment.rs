@@ -255,13 +255,7 @@ pub fn draw_recipe(
 
 /// Applies `recipe` to `clips[index]` (the babble talkers come from `clips`). The noise and the
 /// room draw from a generator of their own, seeded like the recipe.
-pub fn apply_recipe(
-    recipe: &Recipe,
-    clips: &[Clip],
-    index: usize,
-    copy: usize,
-    seed: u64,
-) -> Clip {
+pub fn apply_recipe(recipe: &Recipe, clips: &[Clip], index: usize, copy: usize, seed: u64) -> Clip {
     let clip = &clips[index];
     let rate = clip.audio.sample_rate;
     let mut rng = seeded_rng(seed, &format!("augment-signal/{copy}/{}", clip.info.id));
@@ -467,11 +461,17 @@ mod tests {
             let disagree = (0..n).filter(|&j| sound[j] != open[j]).count();
             // Only boundary frames, where a burst edge falls inside a frame, may disagree.
             let edges = (1..n).filter(|&j| open[j] != open[j - 1]).count();
-            assert!(disagree <= edges, "{tempo}: {disagree} frames out of step ({edges} edges)");
+            assert!(
+                disagree <= edges,
+                "{tempo}: {disagree} frames out of step ({edges} edges)"
+            );
             // And the bursts really moved: the original's 10th burst starts at frame 185.
             let first_open_after = |t: f64| (0..n).find(|&j| open[j] && j as f64 >= t).unwrap();
             let shifted = first_open_after(180.0 / tempo - 2.0);
-            assert!((shifted as f64 - 185.0 / tempo).abs() <= 1.0, "{tempo}: {shifted}");
+            assert!(
+                (shifted as f64 - 185.0 / tempo).abs() <= 1.0,
+                "{tempo}: {shifted}"
+            );
         }
     }
 
@@ -544,7 +544,10 @@ mod tests {
         let r = draw_recipe(&s, 0, 0, "x", 5);
         assert!(r.tempo.is_none() && r.noise.is_none() && r.reverb.is_none() && r.eq.is_empty());
         assert!(AugmentSettings::default().only(&["vltp"]).is_err());
-        assert_eq!(AugmentSettings::default().only(&["all"]).unwrap(), AugmentSettings::default());
+        assert_eq!(
+            AugmentSettings::default().only(&["all"]).unwrap(),
+            AugmentSettings::default()
+        );
     }
 
     #[test]

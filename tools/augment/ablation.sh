@@ -16,6 +16,13 @@ export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 for spec in "$@"; do
   name=${spec%%=*} flags=${spec#*=}
   model=$out/$name.lsm
+  # Several queues may share OUT: a recipe another queue is working on is skipped (the lock
+  # dies with its holder, so a killed run is simply redone next time).
+  exec {lock}> "$out/$name.lock"
+  if ! flock -n "$lock"; then
+    echo "== $name: busy in another queue, skipped"
+    continue
+  fi
   if [[ ! -s $model ]]; then
     echo "== train $name: $flags"
     start=$(date +%s)
@@ -31,5 +38,6 @@ for spec in "$@"; do
       > "$out/$name.eval.txt" 2> "$out/$name.eval.log"
     mv "$out/$name.conditions.json.part" "$out/$name.conditions.json"
   fi
+  exec {lock}>&-
 done
-python3 "$here/tools/augment/table.py" "$out"/*.conditions.json
+python3 "$here/tools/augment/table.py" "$out"/*.conditions.json || true

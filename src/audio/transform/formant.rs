@@ -59,7 +59,11 @@ pub fn warp_formants(samples: &[f32], sample_rate: u32, alpha: f64) -> Vec<f32> 
         inverse.process(&mut cepstrum);
         for (q, c) in cepstrum.iter_mut().enumerate() {
             let keep = q < lifter || q > n - lifter;
-            *c = if keep { *c / n as f64 } else { Complex::new(0.0, 0.0) };
+            *c = if keep {
+                *c / n as f64
+            } else {
+                Complex::new(0.0, 0.0)
+            };
         }
         forward.process(&mut cepstrum);
         for (e, c) in envelope.iter_mut().zip(&cepstrum) {
@@ -123,7 +127,8 @@ mod tests {
     /// resonators at `formants`.
     fn vowel(formants: &[f64], rate: f64, len: usize, whispered: bool) -> Vec<f32> {
         use rand::SeedableRng;
-        let noise = crate::audio::transform::gaussian_noise(len, &mut rand_pcg::Pcg64::seed_from_u64(5));
+        let noise =
+            crate::audio::transform::gaussian_noise(len, &mut rand_pcg::Pcg64::seed_from_u64(5));
         let mut x: Vec<f64> = (0..len)
             .map(|i| match whispered {
                 true => f64::from(noise[i]),
@@ -154,7 +159,13 @@ mod tests {
             .map(|i| f64::from(x[i]) - 0.97 * f64::from(x[i - 1]))
             .collect();
         let r: Vec<f64> = (0..=order)
-            .map(|lag| e[..e.len() - lag].iter().zip(&e[lag..]).map(|(a, b)| a * b).sum())
+            .map(|lag| {
+                e[..e.len() - lag]
+                    .iter()
+                    .zip(&e[lag..])
+                    .map(|(a, b)| a * b)
+                    .sum()
+            })
             .collect();
         // Levinson-Durbin.
         let mut a = vec![0.0; order + 1];
@@ -200,13 +211,19 @@ mod tests {
         let whisper = vowel(&[700.0, 1800.0], rate, 32_000, true);
         let voiced = vowel(&[700.0, 1800.0], rate, 32_000, false);
         let before = lpc_formants(&whisper, rate);
-        assert!((before[0] - 700.0).abs() < 40.0 && (before[1] - 1800.0).abs() < 50.0, "{before:?}");
+        assert!(
+            (before[0] - 700.0).abs() < 40.0 && (before[1] - 1800.0).abs() < 50.0,
+            "{before:?}"
+        );
         for alpha in [0.85, 1.15] {
             let y = warp_formants(&whisper, 16_000, alpha);
             assert_eq!(y.len(), whisper.len());
             let after = lpc_formants(&y, rate);
             for (f, g) in before.iter().zip(&after).take(2) {
-                assert!((g / f - alpha).abs() < 0.04, "{alpha}: {before:?} -> {after:?}");
+                assert!(
+                    (g / f - alpha).abs() < 0.04,
+                    "{alpha}: {before:?} -> {after:?}"
+                );
             }
             let y = warp_formants(&voiced, 16_000, alpha);
             assert_eq!(pitch_lag(&y), pitch_lag(&voiced), "{alpha}");
@@ -219,7 +236,11 @@ mod tests {
         assert_eq!(warp_formants(&x, 16_000, 1.0), x);
         // A warp that only rounds: envelope gains of exactly 1 reconstruct the signal.
         let y = warp_formants(&x, 16_000, 1.0 + 1e-12);
-        let worst = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        let worst = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
         assert!(worst < 1e-4, "{worst}");
     }
 

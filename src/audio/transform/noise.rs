@@ -7,7 +7,11 @@ pub fn mean_power(samples: &[f32]) -> f64 {
     if samples.is_empty() {
         return 0.0;
     }
-    samples.iter().map(|&s| f64::from(s) * f64::from(s)).sum::<f64>() / samples.len() as f64
+    samples
+        .iter()
+        .map(|&s| f64::from(s) * f64::from(s))
+        .sum::<f64>()
+        / samples.len() as f64
 }
 
 /// Signal-to-noise ratio in dB of `signal` against `noise` (mean squares over their lengths).

@@ -52,7 +52,9 @@ mod tests {
 
     /// Frequency from the mean spacing of upward zero crossings.
     fn frequency(x: &[f32], rate: f64) -> f64 {
-        let ups: Vec<usize> = (1..x.len()).filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0).collect();
+        let ups: Vec<usize> = (1..x.len())
+            .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
+            .collect();
         rate * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]) as f64
     }
 
@@ -71,7 +73,11 @@ mod tests {
     fn factor_one_reproduces_the_input() {
         let x = tone(1000.0, 16_000.0, 4000);
         let y = change_speed(&x, 1.0);
-        let worst = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        let worst = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
         assert!(worst < 1e-5, "{worst}");
     }
 

@@ -47,7 +47,10 @@ pub fn schroeder_rt60(ir: &[f32], sample_rate: u32) -> f64 {
         remaining[i] += remaining[i + 1];
     }
     let total = remaining.first().copied().unwrap_or(0.0).max(1e-30);
-    let db: Vec<f64> = remaining.iter().map(|&e| 10.0 * (e / total).log10()).collect();
+    let db: Vec<f64> = remaining
+        .iter()
+        .map(|&e| 10.0 * (e / total).log10())
+        .collect();
     let crossing = |level: f64| db.iter().position(|&d| d <= level).unwrap_or(db.len());
     let (a, b) = (crossing(-5.0), crossing(-25.0));
     3.0 * (b - a) as f64 / f64::from(sample_rate)

@@ -76,7 +76,9 @@ mod tests {
     use std::f64::consts::PI;
 
     fn frequency(x: &[f32], rate: f64) -> f64 {
-        let ups: Vec<usize> = (1..x.len()).filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0).collect();
+        let ups: Vec<usize> = (1..x.len())
+            .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
+            .collect();
         rate * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]) as f64
     }
 
@@ -95,7 +97,9 @@ mod tests {
                 .chunks(320)
                 .map(|c| (c.iter().map(|v| v * v).sum::<f32>() / c.len() as f32).sqrt())
                 .collect();
-            let (lo, hi) = rms.iter().fold((f32::MAX, 0.0f32), |a, &r| (a.0.min(r), a.1.max(r)));
+            let (lo, hi) = rms
+                .iter()
+                .fold((f32::MAX, 0.0f32), |a, &r| (a.0.min(r), a.1.max(r)));
             assert!(lo > 0.9 * hi, "{factor}: {lo} {hi}");
         }
     }
@@ -116,7 +120,10 @@ mod tests {
             let onset = (0..y.len())
                 .find(|&i| i as f64 > expected - 400.0 && y[i].abs() > 0.1)
                 .unwrap();
-            assert!((onset as f64 - expected).abs() <= 160.0, "{c}: {onset} vs {expected}");
+            assert!(
+                (onset as f64 - expected).abs() <= 160.0,
+                "{c}: {onset} vs {expected}"
+            );
         }
     }
 }
