@@ -157,7 +157,7 @@ impl AugmentSettings {
         ];
         for (name, c, lo, hi) in chances {
             let [a, b] = c.range;
-            if !(0.0..=1.0).contains(&c.probability) || !(lo <= a && a <= b && b <= hi) {
+            if !((0.0..=1.0).contains(&c.probability) && lo <= a && a <= b && b <= hi) {
                 return Err(format!(
                     "augment.{name}: probability {} (0..=1) and range [{a}, {b}] (within [{lo}, {hi}])",
                     c.probability
@@ -165,7 +165,7 @@ impl AugmentSettings {
             }
         }
         let [a, b] = self.reverb_drr_db;
-        if !(a <= b && a >= -30.0 && b <= 40.0) || !(0.0..=1.0).contains(&self.babble_share) {
+        if !(a <= b && a >= -30.0 && b <= 40.0 && (0.0..=1.0).contains(&self.babble_share)) {
             return Err(format!(
                 "augment.reverb_drr_db [{a}, {b}] (within [-30, 40]) or babble_share {} (0..=1)",
                 self.babble_share
