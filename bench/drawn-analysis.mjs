@@ -4,7 +4,7 @@
 // Clocks, all in seconds of the stream (the audio the worklet has consumed since the microphone
 // started; stream time 0 entered the worklet at context time `origin`):
 // - audible: AudioContext.getOutputTimestamp() maps an animation frame's time onto the context
-//   time being heard, minus the origin (the issue's "audio clock");
+//   time being heard, minus the origin (the "audio clock" of the targets);
 // - render: the page's own estimate of how much audio the worklet has consumed (StreamClock),
 //   the clock the page draws by; it runs ahead of the audible clock by the output latency.
 
@@ -142,8 +142,9 @@ export function onsets(trace, bursts) {
 
 /**
  * Stream time -> file time from the page's 10 ms levels aligned to the looping input file
- * (`piecewiseAlignment` windows: level k + shift ms is file time). Returns a function of stream
- * seconds giving file seconds (modulo the loop), or NaN where no window aligned.
+ * window by window (`piecewiseAlignment`: level k + shift ms is file time; the fake microphone
+ * drops or repeats a few ms under load, so one offset and drift would not do). Returns a function
+ * of stream seconds giving file seconds (modulo the loop), or NaN before the first aligned window.
  */
 export function fileClock(alignment, loopSeconds) {
   const windows = alignment.windows.filter((w) => w.shiftMs !== null);

@@ -78,25 +78,69 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
   });
 
   test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
+    test.setTimeout(90_000);
     const problems = watchConsole(page);
+    const session = async (label) => {
+      const run = await record(page, 6);
+      // 25 decisions per second of audio, none missing, and a mouth that opens on the speech.
+      const finals = run.faces.filter((f) => f.final !== false);
+      const gaps = finals.slice(1).filter((f, k) => f.index !== finals[k].index + 1);
+      const seconds = finals.at(-1).streamTime - finals[0].streamTime;
+      const widest = Math.max(...run.drawn.map((d) => d.lipHeight));
+      console.log(`${label} at ${run.sampleRate} Hz: ${((finals.length - 1) / seconds).toFixed(2)} decisions/s, widest drawn ${widest.toFixed(3)} (closed ${run.closed.toFixed(3)})`);
+      expect(gaps).toEqual([]);
+      expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
+      expect(widest).toBeGreaterThan(run.closed + OPEN_BY);
+      expect(run.errors).toEqual([]);
+      return run;
+    };
     await startMicrophone(page);
-    const first = await record(page, firstWordEnd() + 0.3);
-    expectOpensDuringFirstWord(first, `first session at ${first.sampleRate} Hz`);
+    const first = await session('first session');
     await page.getByRole('button', { name: 'Stop microphone' }).click();
     const rate = first.sampleRate === 22050 ? 16000 : 22050;
     await page.evaluate((sampleRate) => window.lipsync.restartAudio({ sampleRate }), rate);
     await page.evaluate(() => window.lipsync.recordDrawn());
     await page.getByRole('button', { name: 'Start microphone' }).click();
     await expect(page.locator('#status')).toHaveText(new RegExp(`Listening to the microphone at ${rate} Hz`));
-    const second = await record(page, firstWordEnd() + 0.3);
+    const second = await session('second session');
     expect(second.sampleRate).toBe(rate);
-    expectOpensDuringFirstWord(second, `second session at ${rate} Hz`);
-    // 25 decisions per second of audio, none missing.
-    const finals = second.faces.filter((f) => f.final !== false);
-    const gaps = finals.slice(1).filter((f, i) => f.index !== finals[i].index + 1);
-    expect(gaps).toEqual([]);
-    const seconds = finals.at(-1).streamTime - finals[0].streamTime;
-    expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
     expect(problems).toEqual([]);
   });
+});
+
+test('the live track draws each face at the centre of its 40 ms, interpolates, extrapolates a bounded time', async ({ page }) => {
+  await page.goto('/');
+  const got = await page.evaluate(async () => {
+    const { LiveTrack, StreamClock } = await import('/live-track.js');
+    // A shape whose lip height (y66 - y62, entries 37 and 29) is `v`.
+    const face = (index, v) => ({ index, shape: Float32Array.from({ length: 54 }, (_, i) => (i === 37 ? v : 0)) });
+    const lip = (s) => (s ? s[37] - s[29] : null);
+    const track = new LiveTrack({ horizon: 0.02 });
+    const out = { empty: lip(track.shapeAt(0)) };
+    track.push(face(0, 0));
+    track.push(face(1, 1));
+    out.at = [0, 0.02, 0.04, 0.06, 0.07, 0.2].map((t) => lip(track.shapeAt(t)));
+    track.push(face(2, 3));
+    track.push(face(2, 2)); // a refined estimate of the same face replaces the first
+    out.refined = lip(track.shapeAt(0.1));
+    const clock = new StreamClock();
+    clock.observe(1.0, 1000);
+    clock.observe(1.05, 1060); // delivered 10 ms late: the earlier message gives the mapping
+    out.clock = clock.at(1100);
+    return out;
+  });
+  expect(got.empty).toBeNull();
+  const expected = [0, 0, 0.5, 1, 1.25, 1.5];
+  got.at.forEach((v, i) => expect(v).toBeCloseTo(expected[i], 5));
+  expect(got.refined).toBeCloseTo(2, 5);
+  expect(got.clock).toBeCloseTo(1.1, 9);
+});
+
+test('a URL parameter the page cannot use is named, and the defaults are used', async ({ page }) => {
+  await page.goto('/?ahead=fast&calibrate=-1');
+  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected a number from 0 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  // The default calibration (3 s) is in use.
+  await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
 });

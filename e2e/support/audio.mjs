@@ -205,13 +205,7 @@ export function shiftedTracks(samples, rate) {
 }
 
 function referenceWindow(shifted, shiftMs, from, length) {
-  const offset = ((shiftMs % 10) + 10) % 10;
-  const lag = (shiftMs - offset) / 10;
-  const track = shifted[offset];
-  const n = shifted[0].length;
-  const out = new Array(length);
-  for (let i = 0; i < length; i++) out[i] = track[(((from + lag + i) % n) + n) % n];
-  return out;
+  return referenceTrackUnder(shifted, () => shiftMs, from, length);
 }
 
 function variance(values) {
@@ -219,8 +213,61 @@ function variance(values) {
   return values.reduce((a, b) => a + (b - mean) ** 2, 0) / values.length;
 }
 
+/** The reference's 10 ms RMS value for measured frame `frame` under a shift of `shiftMs`. */
+function referenceAt(shifted, shiftMs, frame) {
+  const ms = Math.round(shiftMs);
+  const offset = ((ms % 10) + 10) % 10;
+  const lag = (ms - offset) / 10;
+  const n = shifted[0].length;
+  return shifted[offset][(((frame + lag) % n) + n) % n];
+}
+
+function referenceTrackUnder(shifted, shiftOf, from, length) {
+  const out = new Array(length);
+  for (let i = 0; i < length; i++) out[i] = referenceAt(shifted, shiftOf(from + i), from + i);
+  return out;
+}
+
 /**
- * Aligns a measured 10 ms track to a looping reference window by window, as a live capture needs:
+ * Aligns a measured 10 ms track to a looping reference with one global offset plus a constant
+ * drift (the capture clock running slightly fast or slow against the file's): the reference for
+ * measured frame k is the file's RMS at `offsetMs + driftMsPerSecond * (k - start) / 100` ms.
+ * The offset is searched over the whole loop at 1 ms, then offset and drift together around it.
+ * Returns the correlation of the whole stretch under that one alignment, the gain between the
+ * tracks, the offset and the drift over the stretch.
+ */
+export function driftAlignment(measured, shifted, { start, length, maxDriftMsPerSecond = 20 }) {
+  const loopMs = shifted[0].length * 10;
+  const window = measured.slice(start, start + length);
+  const score = (offsetMs, drift) =>
+    pearson(window, referenceTrackUnder(shifted, (k) => offsetMs + (drift * (k - start)) / 100, start, length));
+  let best = { offsetMs: 0, drift: 0, r: -Infinity };
+  for (let offsetMs = 0; offsetMs < loopMs; offsetMs++) {
+    const r = score(offsetMs, 0);
+    if (r > best.r) best = { offsetMs, drift: 0, r };
+  }
+  const coarse = best.offsetMs;
+  for (let offsetMs = coarse - 20; offsetMs <= coarse + 20; offsetMs++) {
+    for (let drift = -maxDriftMsPerSecond; drift <= maxDriftMsPerSecond; drift += 0.25) {
+      const r = score(offsetMs, drift);
+      if (r > best.r) best = { offsetMs, drift, r };
+    }
+  }
+  const reference = referenceTrackUnder(shifted, (k) => best.offsetMs + (best.drift * (k - start)) / 100, start, length);
+  const sum = (values) => values.reduce((a, b) => a + b, 0);
+  return {
+    r: best.r,
+    gain: sum(window) / sum(reference),
+    offsetMs: best.offsetMs,
+    driftMsPerSecond: best.drift,
+    driftMs: (best.drift * length) / 100,
+    frames: length,
+  };
+}
+
+/**
+ * Aligns a measured 10 ms track to a looping reference window by window (the drawn-mouth bench
+ * maps a long capture onto its file with it; the level test uses one alignment, driftAlignment):
  * a real-time input path under load drops or inserts a few milliseconds now and then, which
  * shifts everything after it. The first window searches the whole loop; each later window
  * searches `maxStepMs` around the previous shift (silent windows keep it). Returns the

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 /// How often a perturbation is applied and the range its value is drawn from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Chance {
     /// Share of augmented copies that get it (0 = never, 1 = always).
     pub probability: f64,
@@ -54,7 +55,8 @@ impl Chance {
 
 /// Every augmentation setting. Each perturbation is drawn independently per augmented copy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+// A misspelt key in a settings file is an error, not a silent default.
+#[serde(default, deny_unknown_fields)]
 pub struct AugmentSettings {
     /// Augmented copies of every training clip (the originals are kept as well).
     pub copies: usize,
