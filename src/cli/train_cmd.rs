@@ -127,7 +127,7 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
         let base = s.augment.take().unwrap_or_default();
         s.augment = Some(
             base.only(&names)
-                .map_err(|e| CliError::Message(format!("--augment: {e}")))?,
+                .map_err(|e| CliError::Usage(format!("--augment: {e}")))?,
         );
     }
     match (&mut s.augment, args.augment_copies, args.augment_seed) {
@@ -136,7 +136,7 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             a.seed = seed.unwrap_or(a.seed);
         }
         (None, None, None) => {}
-        (None, _, _) => return Err(CliError::Message(
+        (None, _, _) => return Err(CliError::Usage(
             "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
                 .into(),
         )),
