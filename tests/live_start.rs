@@ -226,8 +226,9 @@ fn a_sudden_40_db_level_jump_still_moves_the_mouth() {
     // Quiet speech, then the same speech 40 dB louder. (After a 40 dB drop the threshold
     // learnt on the loud part keeps the mouth closed until the histogram has faded, several
     // seconds: docs/architecture.md.)
-    for (name, first, second) in [("up", &quiet, &speech)] {
-        let input: Vec<f32> = first.iter().chain(second.iter()).copied().collect();
+    {
+        let name = "up";
+        let input: Vec<f32> = quiet.iter().chain(speech.iter()).copied().collect();
         let faces = live(&model, &input, rate, realtime::adaptive());
         assert!(faces
             .iter()
