@@ -106,7 +106,7 @@ fn negative_or_nan_soft_temperatures_are_refused() {
         assert_refused(&run, &["--soft", "is not a finite number"]);
     }
     let run = inputs.synth(&["--calibrate", "0", "--realtime"]);
-    assert_refused(&run, &["--calibrate", "0 is not greater than 0"]);
+    assert_refused(&run, &["--calibrate", "0 s is outside 0.1..=600 seconds"]);
     assert!(inputs.synth(&["--soft", "0"]).ok);
 }
 

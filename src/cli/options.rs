@@ -13,11 +13,16 @@ pub(crate) fn non_negative(text: &str) -> Result<f32, String> {
     Ok(v)
 }
 
-/// A finite number greater than 0 (durations).
-pub(crate) fn positive(text: &str) -> Result<f32, String> {
+/// A calibration length in seconds, in the range the front end takes.
+pub(crate) fn calibration_seconds(text: &str) -> Result<f32, String> {
     let v = finite(text)?;
-    if v <= 0.0 {
-        return Err(format!("{v} is not greater than 0"));
+    let range = crate::features::CALIBRATION_SECONDS;
+    if !range.contains(&v) {
+        return Err(format!(
+            "{v} s is outside {}..={} seconds",
+            range.start(),
+            range.end()
+        ));
     }
     Ok(v)
 }
@@ -90,9 +95,9 @@ mod tests {
         assert!(non_negative("NaN").unwrap_err().contains("not a finite"));
         assert!(non_negative("inf").unwrap_err().contains("not a finite"));
         assert!(non_negative("x").unwrap_err().contains("not a number"));
-        assert!(positive("0").is_err());
-        assert_eq!(positive("3"), Ok(3.0));
         assert_eq!(finite("-6"), Ok(-6.0));
+        assert!(calibration_seconds("0").unwrap_err().contains("0.1..=600"));
+        assert_eq!(calibration_seconds("3"), Ok(3.0));
     }
 
     #[test]

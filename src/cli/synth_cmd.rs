@@ -52,7 +52,7 @@ pub struct SynthArgs {
     search: Search,
     /// Real time: calibrate the means and the silence threshold on the first SECONDS of input,
     /// the face moving meanwhile (from the model's stream priors); default adaptive means.
-    #[arg(long, value_name = "SECONDS", requires = "realtime", value_parser = options::positive)]
+    #[arg(long, value_name = "SECONDS", requires = "realtime", value_parser = options::calibration_seconds)]
     calibrate: Option<f32>,
     /// Real time: the paper's calibration, which waits: the first SECONDS of input calibrate
     /// and the mouth stays closed until they are over.
@@ -61,7 +61,7 @@ pub struct SynthArgs {
         value_name = "SECONDS",
         requires = "realtime",
         conflicts_with = "calibrate",
-        value_parser = options::positive
+        value_parser = options::calibration_seconds
     )]
     calibrate_wait: Option<f32>,
     /// Real time with the live worklet's low-latency options (faces decoded without waiting for

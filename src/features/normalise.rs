@@ -41,12 +41,19 @@ pub enum Normalisation {
     },
 }
 
+/// Seconds a calibration or an adaptive time constant may take.
+pub const CALIBRATION_SECONDS: std::ops::RangeInclusive<f32> = 0.1..=600.0;
+
 impl Normalisation {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<(), FeatureError> {
         let bad = |field, value: f32| FeatureError::InvalidConfig {
             field,
-            reason: format!("is {value}, must lie in 0.1..=600 seconds"),
+            reason: format!(
+                "is {value}, must lie in {}..={} seconds",
+                CALIBRATION_SECONDS.start(),
+                CALIBRATION_SECONDS.end()
+            ),
         };
         match *self {
             Normalisation::Fixed { means, threshold } => {
@@ -59,14 +66,16 @@ impl Normalisation {
                     })
                 }
             }
-            Normalisation::Calibrate { seconds } if !(0.1..=600.0).contains(&seconds) => {
+            Normalisation::Calibrate { seconds } if !CALIBRATION_SECONDS.contains(&seconds) => {
                 Err(bad("Normalisation::Calibrate::seconds", seconds))
             }
-            Normalisation::WaitingCalibration { seconds } if !(0.1..=600.0).contains(&seconds) => {
+            Normalisation::WaitingCalibration { seconds }
+                if !CALIBRATION_SECONDS.contains(&seconds) =>
+            {
                 Err(bad("Normalisation::WaitingCalibration::seconds", seconds))
             }
             Normalisation::Adaptive { time_constant_s }
-                if !(0.1..=600.0).contains(&time_constant_s) =>
+                if !CALIBRATION_SECONDS.contains(&time_constant_s) =>
             {
                 Err(bad(
                     "Normalisation::Adaptive::time_constant_s",

@@ -163,6 +163,9 @@ mod tests {
 
     #[test]
     fn the_test_hook_panics_once() {
+        let _serial = panic::PANICKING_TESTS
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
         meter.panic_on_next_process();
         let caught =

@@ -42,12 +42,18 @@ pub fn take_panic_message() -> Option<String> {
     slot().take()
 }
 
+/// Held by the unit tests that panic on purpose: the hook's slot is global, so a panic in a
+/// parallel test would replace the message under test.
+#[cfg(test)]
+pub(crate) static PANICKING_TESTS: Mutex<()> = Mutex::new(());
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn the_message_of_a_panic_is_kept_once() {
+        let _serial = PANICKING_TESTS.lock().unwrap_or_else(|e| e.into_inner());
         install_panic_hook();
         let _ = take_panic_message();
         let caught = std::panic::catch_unwind(|| panic!("the model table is empty"));
