@@ -65,7 +65,7 @@ test('worklet RMS of the microphone follows the input, and the meter shows it', 
   let levels = [];
   while (levels.length < needed) {
     if (Date.now() > deadline) throw new Error(`only ${levels.length} of ${needed} levels arrived`);
-    shown.push(Number(await page.getByRole('meter').getAttribute('aria-valuenow')));
+    shown.push(Number(await page.getByRole('meter', { name: 'Input level', exact: true }).getAttribute('aria-valuenow')));
     await page.waitForTimeout(50);
     levels = await pageLevels(page);
   }

@@ -52,9 +52,13 @@ test('a worklet whose engine panics is replaced, says so once, and faces flow ag
     await expect(page.locator('#status')).toHaveText(/The audio engine failed and was restarted/);
     const after = await liveFaceCount(page);
     await expect.poll(() => liveFaceCount(page), { timeout: 10_000 }).toBeGreaterThan(after + 25);
-    // The new engine starts its stream over: its faces count from 0 again, in order.
-    const recent = await page.evaluate(() => window.lipsync.liveFaces.slice(-20).map((f) => f.index));
-    expect(recent.slice(1).every((index, i) => index === recent[i] + 1)).toBe(true);
+    // The new engine starts its stream over: its decisions count from 0 again, in order (the
+    // provisional faces between them carry the index of the face being built).
+    const decisions = await page.evaluate(() =>
+      window.lipsync.liveFaces.filter((f) => f.final).map((f) => f.index));
+    const since = decisions.slice(decisions.lastIndexOf(0));
+    expect(since.length, `decisions ${decisions.slice(-30)}`).toBeGreaterThanOrEqual(5);
+    expect(since.every((index, i) => index === i), `decisions since the restart ${since}`).toBe(true);
   }
   const levelsBefore = await page.evaluate(() => window.lipsync.levels().length);
   await expect.poll(() => page.evaluate(() => window.lipsync.levels().length), { timeout: 5_000 }).toBeGreaterThan(levelsBefore);
