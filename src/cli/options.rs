@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn smoothing_weights_name_the_bad_value() {
-        let s = smoothing_weights("1, 2,3,4").unwrap();
+        let s = smoothing_weights("1, 2,3,4").expect("the test's input is valid");
         assert_eq!(
             (
                 s.silence_voice,

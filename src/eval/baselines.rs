@@ -223,8 +223,8 @@ mod tests {
             f[3] = -e;
             features.extend([f; FRAMES_PER_FACE]);
             let mut s = FaceShape::default();
-            s.xy[2 * slot_of(66).unwrap() + 1] = 0.1 * e;
-            s.xy[2 * slot_of(54).unwrap()] = 0.5 + 0.02 * e;
+            s.xy[2 * slot_of(66).expect("the test's input is valid") + 1] = 0.1 * e;
+            s.xy[2 * slot_of(54).expect("the test's input is valid")] = 0.5 + 0.02 * e;
             faces.push(s);
         }
         PreparedClip {

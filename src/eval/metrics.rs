@@ -197,7 +197,7 @@ mod tests {
         let mut s = FaceShape {
             xy: [offset; crate::face::SHAPE_DIMS],
         };
-        s.xy[2 * slot_of(66).unwrap() + 1] += h;
+        s.xy[2 * slot_of(66).expect("the test's input is valid") + 1] += h;
         assert!((s.lip_height() - h).abs() < 1e-7);
         s
     }

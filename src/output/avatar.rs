@@ -140,7 +140,12 @@ mod tests {
         assert_eq!(lines.len(), 3);
         assert_eq!(lines[1], "0,0.000,0.0000,0.0000,0.0000,0.0000,0.0000");
         assert!(lines[2].starts_with("1,0.040,"));
-        let aa: f32 = lines[2].split(',').nth(2).unwrap().parse().unwrap();
+        let aa: f32 = lines[2]
+            .split(',')
+            .nth(2)
+            .expect("the test's input is valid")
+            .parse()
+            .expect("the test's input is valid");
         assert!(aa > 0.8, "{csv}");
     }
 
@@ -149,11 +154,23 @@ mod tests {
     fn json_names_every_weight_in_order() {
         let (rig, frames) = frames();
         let text = to_avatar_json(&frames, &rig, AvatarKind::Visemes);
-        let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let doc: serde_json::Value =
+            serde_json::from_str(&text).expect("the test's input is valid");
         assert_eq!(doc["kind"], "visemes");
-        assert_eq!(doc["names"].as_array().unwrap().len(), 15);
+        assert_eq!(
+            doc["names"]
+                .as_array()
+                .expect("the test's input is valid")
+                .len(),
+            15
+        );
         assert_eq!(doc["frames"][0]["weights"]["sil"], 1.0);
         assert_eq!(doc["frames"][1]["time_s"], 0.04);
-        assert!(doc["frames"][1]["weights"]["aa"].as_f64().unwrap() > 0.8);
+        assert!(
+            doc["frames"][1]["weights"]["aa"]
+                .as_f64()
+                .expect("the test's input is valid")
+                > 0.8
+        );
     }
 }

@@ -404,7 +404,7 @@ mod tests {
         let faces = (0..frames)
             .map(|j| {
                 let mut f = FaceShape::default();
-                let slot = crate::face::slot_of(66).unwrap();
+                let slot = crate::face::slot_of(66).expect("the test's input is valid");
                 f.xy[2 * slot + 1] = if open(j) { 0.1 } else { 0.0 };
                 f
             })
@@ -442,7 +442,9 @@ mod tests {
     }
 
     fn only(names: &[&str]) -> AugmentSettings {
-        AugmentSettings::default().only(names).unwrap()
+        AugmentSettings::default()
+            .only(names)
+            .expect("the test's input is valid")
     }
 
     #[test]
@@ -468,7 +470,11 @@ mod tests {
                 "{tempo}: {disagree} frames out of step ({edges} edges)"
             );
             // And the bursts really moved: the original's 10th burst starts at frame 185.
-            let first_open_after = |t: f64| (0..n).find(|&j| open[j] && j as f64 >= t).unwrap();
+            let first_open_after = |t: f64| {
+                (0..n)
+                    .find(|&j| open[j] && j as f64 >= t)
+                    .expect("the test's input is valid")
+            };
             let shifted = first_open_after(180.0 / tempo - 2.0);
             assert!(
                 (shifted as f64 - 185.0 / tempo).abs() <= 1.0,
@@ -519,7 +525,7 @@ mod tests {
                 ..only(&["noise"])
             };
             let recipe = draw_recipe(&settings, 0, 1, "c1", clips.len());
-            let (snr, talkers) = recipe.noise.unwrap();
+            let (snr, talkers) = recipe.noise.expect("the test's input is valid");
             assert!((10.0..=30.0).contains(&snr));
             assert_eq!(talkers.is_some(), babble_share == 1.0);
             if let Some(t) = talkers {
@@ -547,7 +553,9 @@ mod tests {
         assert!(r.tempo.is_none() && r.noise.is_none() && r.reverb.is_none() && r.eq.is_empty());
         assert!(AugmentSettings::default().only(&["vltp"]).is_err());
         assert_eq!(
-            AugmentSettings::default().only(&["all"]).unwrap(),
+            AugmentSettings::default()
+                .only(&["all"])
+                .expect("the test's input is valid"),
             AugmentSettings::default()
         );
     }

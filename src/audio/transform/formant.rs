@@ -202,7 +202,9 @@ mod tests {
                 .map(|(a, b)| f64::from(*a) * f64::from(*b))
                 .sum()
         };
-        (60..250).max_by(|&a, &b| ac(a).total_cmp(&ac(b))).unwrap()
+        (60..250)
+            .max_by(|&a, &b| ac(a).total_cmp(&ac(b)))
+            .expect("the test's input is valid")
     }
 
     #[test]

@@ -119,7 +119,7 @@ mod tests {
             let expected = (c * 4000) as f64 / factor;
             let onset = (0..y.len())
                 .find(|&i| i as f64 > expected - 400.0 && y[i].abs() > 0.1)
-                .unwrap();
+                .expect("the test's input is valid");
             assert!(
                 (onset as f64 - expected).abs() <= 160.0,
                 "{c}: {onset} vs {expected}"
