@@ -2,8 +2,11 @@
 // Zero-dependency static server for the demo: web/ at /, models/ at /models/ (or, with --root,
 // one folder at /, e.g. an app with the npm package installed).
 // Binds to loopback only. Serves .wasm as application/wasm so the page can compile it streaming.
+// Sends COOP/COEP, so the page is cross-origin isolated and the AudioWorklet hands faces over
+// through shared memory; --no-isolation leaves them out (the worklet then posts messages, as on
+// a host without these headers).
 //
-// Usage: node tools/serve.mjs [--port 8080] [--host 127.0.0.1] [--root DIR]
+// Usage: node tools/serve.mjs [--port 8080] [--host 127.0.0.1] [--root DIR] [--no-isolation]
 
 import { createServer } from 'node:http';
 import { createReadStream } from 'node:fs';
@@ -39,7 +42,7 @@ const mimeTypes = {
 };
 
 function parseArgs(argv) {
-  const opts = { port: 8080, host: '127.0.0.1' };
+  const opts = { port: 8080, host: '127.0.0.1', isolation: true };
   for (let i = 0; i < argv.length; i++) {
     const arg = argv[i];
     const value = argv[i + 1];
@@ -52,8 +55,10 @@ function parseArgs(argv) {
     } else if (arg === '--root' && value !== undefined) {
       opts.root = resolve(value);
       i++;
+    } else if (arg === '--no-isolation') {
+      opts.isolation = false;
     } else {
-      throw new Error(`unknown argument '${arg}' (expected --port N, --host ADDR or --root DIR)`);
+      throw new Error(`unknown argument '${arg}' (expected --port N, --host ADDR, --root DIR or --no-isolation)`);
     }
   }
   if (!Number.isInteger(opts.port) || opts.port < 0 || opts.port > 65535) {
@@ -87,6 +92,13 @@ function send(res, status, message) {
   res.end(`${status} ${message}\n`);
 }
 
+/** Headers that make the page cross-origin isolated (SharedArrayBuffer with its worklet). */
+const ISOLATION_HEADERS = {
+  'Cross-Origin-Opener-Policy': 'same-origin',
+  'Cross-Origin-Embedder-Policy': 'require-corp',
+};
+let isolationHeaders = ISOLATION_HEADERS;
+
 async function handle(req, res) {
   if (req.method !== 'GET' && req.method !== 'HEAD') {
     res.setHeader('Allow', 'GET, HEAD');
@@ -111,6 +123,7 @@ async function handle(req, res) {
     // Development server: always serve the latest build.
     'Cache-Control': 'no-store',
     'X-Content-Type-Options': 'nosniff',
+    ...isolationHeaders,
   });
   if (req.method === 'HEAD') return res.end();
   createReadStream(file)
@@ -123,6 +136,7 @@ function main() {
   try {
     opts = parseArgs(process.argv.slice(2));
     if (opts.root) mounts = [{ prefix: '/', dir: opts.root }];
+    if (!opts.isolation) isolationHeaders = {};
   } catch (err) {
     console.error(`serve: ${err.message}`);
     process.exit(2);
@@ -146,7 +160,8 @@ function main() {
     const { port } = server.address();
     const host = opts.host.includes(':') ? `[${opts.host}]` : opts.host;
     const served = opts.root ?? 'web/ and models/';
-    console.log(`lipsync-hmm demo: http://${host}:${port}/  (serving ${served}; Ctrl+C stops)`);
+    const isolation = opts.isolation ? 'cross-origin isolated' : 'not cross-origin isolated';
+    console.log(`lipsync-hmm demo: http://${host}:${port}/  (serving ${served}, ${isolation}; Ctrl+C stops)`);
   });
   const stop = () => {
     server.close(() => process.exit(0));

@@ -94,6 +94,8 @@ const debug = {
    * contextTime, streamTime, calibration}. */
   liveFaces: [],
   stats: null,
+  /** How the worklet hands faces over: 'shared' (memory, the page is cross-origin isolated) or 'message'. */
+  transport: null,
   calibration: 0,
   /** Whether the running microphone session calibrates (false: adaptive means). */
   calibrating: false,
@@ -208,6 +210,7 @@ async function buildGraph() {
   lipSync.onerror = reportError;
   lipSync.connect(context.destination);
   debug.sampleRate = context.sampleRate;
+  debug.transport = lipSync.transport;
 }
 
 async function ensureGraph() {
@@ -255,14 +258,18 @@ function showCalibration(progress) {
 
 function onStats(stats) {
   debug.stats = { ...stats };
-  const seconds = (stats.batches * 0.04).toFixed(0);
+  const seconds = stats.batches * 0.04;
   // A 1 ms clock only resolves a mean over many frames, not a single frame's 99th percentile.
   const spread = stats.clockStepMs > 0
     ? `${stats.clock}: 1 ms steps, no per-frame p99`
     : `p99 ${stats.p99Ms.toFixed(2)} ms over the last ${(stats.frames * 0.04).toFixed(0)} s, ${stats.clock}`;
-  // Overflows (input clamped, faces dropped) are 0 in normal use; when not, they must show.
+  const transport = stats.transport === 'shared'
+    ? 'faces through shared memory'
+    : `faces posted, ${(stats.messages / Math.max(seconds, 0.04)).toFixed(0)} messages/s`;
+  // Overflows (input clamped, faces dropped or read too late) are 0 in normal use; when not, they must show.
   const dropped = stats.dropped > 0 ? ` Dropped: ${stats.dropped} (input clamped or faces lost).` : '';
-  el.latency.textContent = `Worklet cost: ${stats.sessionMs.toFixed(3)} ms per 40 ms frame (mean over ${seconds} s; ${spread}).${dropped}`;
+  const missed = stats.missed > 0 ? ` Missed: ${stats.missed} faces or levels the page read too late.` : '';
+  el.latency.textContent = `Worklet cost: ${stats.sessionMs.toFixed(3)} ms per 40 ms frame (mean over ${seconds.toFixed(0)} s; ${spread}; ${transport}).${dropped}${missed}`;
 }
 
 /** The lip height (y66 - y62) of a shape. */
@@ -604,6 +611,8 @@ function drawCurrentFace(now) {
 
 function frame(now) {
   try {
+    // Faces in shared memory are read here, so the newest one is drawn in this frame.
+    lipSync?.poll();
     eyes.update(now);
     drawCurrentFace(now);
     // The weights of the very shape drawn, by the same Rust code as face.visemes etc.

@@ -4,6 +4,7 @@
 import { createEyes, drawFace, SHAPE_LENGTH } from './face.js';
 import { LiveTrack, StreamClock } from './live-track.js';
 import { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS } from './avatar.js';
+import { createFaceRing, FaceRingReader } from './worklet/face-ring.js';
 
 export { createEyes, drawFace, LiveTrack, SHAPE_LENGTH, StreamClock };
 export { AvatarMapper, BLENDSHAPES, createAvatarMapper, VISEMES, VRM_EXPRESSIONS };
@@ -16,8 +17,20 @@ export const SOURCES = ['silence', 'sequence', 'state'];
 const HEADER = 7;
 /** Numbers after the shape in a face record: audio_end_ms, kind. */
 const TRAILER = 2;
+/** Numbers in a face record. */
+const FACE_STRIDE = HEADER + SHAPE_LENGTH + TRAILER;
 /** Values of the `grid` option of createLipSync. */
 const GRIDS = ['fine', 'face'];
+/** Values of the `transport` option of createLipSync. */
+const TRANSPORTS = ['auto', 'shared', 'message'];
+/** With the shared ring, how often (ms) faces are also read when no animation frame comes (a
+ * hidden tab): the ring holds 2.56 s, more than a throttled tab's 1 s timers. */
+const POLL_MS = 100;
+
+/** Whether this page can share memory with its AudioWorklet (it is cross-origin isolated). */
+export function canShareMemory() {
+  return globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer === 'function';
+}
 
 const DEFAULT_WASM_URL = new URL('./pkg/lipsync_hmm_bg.wasm', import.meta.url);
 /** The model shipped with the package (served at /models/ next to the demo page). */
@@ -94,7 +107,7 @@ export function faceFromRecord(record, offset = 0) {
 }
 
 /** All faces of a flat track of records. */
-export function facesFromTrack(flat, stride = HEADER + SHAPE_LENGTH + TRAILER) {
+export function facesFromTrack(flat, stride = FACE_STRIDE) {
   const faces = [];
   for (let offset = 0; offset + stride <= flat.length; offset += stride) faces.push(faceFromRecord(flat, offset));
   return faces;
@@ -121,6 +134,7 @@ export class SampleRateError extends Error {
 
 /** Creates one 'lipsync-processor' node and waits for its 'ready' message. */
 async function spawnProcessor(audioContext, processorOptions) {
+  const ring = processorOptions.shared ? createFaceRing(FACE_STRIDE) : null;
   const node = new AudioWorkletNode(audioContext, 'lipsync-processor', {
     numberOfInputs: 1,
     numberOfOutputs: 1,
@@ -128,7 +142,7 @@ async function spawnProcessor(audioContext, processorOptions) {
     channelCount: 1,
     channelCountMode: 'explicit',
     channelInterpretation: 'speakers',
-    processorOptions: { ...processorOptions, model: processorOptions.model?.slice() ?? null },
+    processorOptions: { ...processorOptions, model: processorOptions.model?.slice() ?? null, ring, ringStride: FACE_STRIDE },
   });
   const info = await new Promise((resolve, reject) => {
     let modelError = null;
@@ -142,7 +156,7 @@ async function spawnProcessor(audioContext, processorOptions) {
     };
     node.onprocessorerror = () => reject(new Error('audio worklet stopped with an uncaught error'));
   });
-  return { node, info };
+  return { node, info, ring };
 }
 
 /**
@@ -174,34 +188,93 @@ export class LipSyncNode {
     this.onrestart = null;
     /** Called once with a message when the worklet failed and could not be replaced. */
     this.onerror = null;
+    this.reader = null;
+    this.pollTimer = null;
+    this.frameRequest = null;
     this.attach(first);
   }
 
-  attach({ node, info }) {
+  attach({ node, info, ring }) {
     this.node = node;
     this.info = info;
     node.port.onmessage = ({ data }) => this.dispatch(data);
     node.onprocessorerror = () => this.recover('audio worklet stopped with an uncaught error');
     this.inputNode.connect(node);
     node.connect(this.outputNode);
+    this.reader = ring ? new FaceRingReader(ring, FACE_STRIDE) : null;
+    if (this.reader) this.startPolling();
+  }
+
+  /** 'shared' (faces come through shared memory) or 'message' (posted in batches). */
+  get transport() {
+    return this.reader ? 'shared' : 'message';
+  }
+
+  /** Reads the shared ring at every animation frame, and on a slow timer when none comes. */
+  startPolling() {
+    if (this.pollTimer !== null) return;
+    this.pollTimer = setInterval(() => this.poll(), POLL_MS);
+    if (typeof requestAnimationFrame !== 'function') return;
+    const frame = () => {
+      this.frameRequest = null;
+      if (this.pollTimer === null) return;
+      this.poll();
+      this.frameRequest = requestAnimationFrame(frame);
+    };
+    this.frameRequest = requestAnimationFrame(frame);
+  }
+
+  stopPolling() {
+    clearInterval(this.pollTimer);
+    this.pollTimer = null;
+    if (this.frameRequest !== null) cancelAnimationFrame(this.frameRequest);
+    this.frameRequest = null;
+  }
+
+  /**
+   * Delivers the faces and levels the worklet has written to shared memory since the last call
+   * (`onface`, `onlevels`). It runs at every animation frame by itself; a page that draws calls
+   * it first in its own frame callback, so the newest face is drawn in the same frame. Does
+   * nothing with the 'message' transport.
+   */
+  poll() {
+    if (!this.reader) return;
+    this.reader.drain(
+      (record, epoch, contextTime, streamTime, calibration) => {
+        if (epoch === this.epoch) this.deliverFace(record, 0, contextTime, streamTime, calibration);
+      },
+      (epoch, first, levels, count) => {
+        if (epoch === this.epoch) this.onlevels?.(first, levels, count);
+      },
+    );
+    if (this.context.state === 'closed') this.stopPolling();
+  }
+
+  deliverFace(records, offset, contextTime, streamTime, calibration) {
+    if (!this.onface) return;
+    const face = faceFromRecord(records, offset);
+    face.time = face.audioEnd;
+    face.contextTime = contextTime;
+    face.streamTime = streamTime;
+    face.calibration = calibration;
+    this.avatar?.attach([face]);
+    this.onface(face);
   }
 
   dispatch(data) {
-    if (data.type === 'face') {
+    if (data.type === 'faces') {
       if (data.epoch !== this.epoch) return;
-      // The levels completed since the last message travel with the face.
+      // The levels completed since the last message travel with the faces.
       if (data.levelsCount > 0) this.onlevels?.(data.levelsFirst, data.levels, data.levelsCount);
-      if (!this.onface) return;
-      const face = faceFromRecord(data.record);
-      face.time = face.audioEnd;
-      face.contextTime = data.contextTime;
-      face.streamTime = data.streamTime;
-      face.calibration = data.calibration;
-      this.avatar?.attach([face]);
-      this.onface(face);
+      for (let i = 0; i < data.count; i++) {
+        const m = data.meta;
+        this.deliverFace(data.records, i * FACE_STRIDE, m[3 * i], m[3 * i + 1], m[3 * i + 2]);
+      }
     } else if (data.type === 'levels') {
       if (data.epoch === this.epoch) this.onlevels?.(data.first, data.levels, data.count);
     } else if (data.type === 'stats') {
+      // Faces and levels the page read too late from shared memory (0 with messages).
+      data.missed = this.reader?.missed ?? 0;
       this.onstats?.(data);
     } else if (data.type === 'error') {
       this.recover(`audio worklet (${data.where}): ${data.message}`);
@@ -215,6 +288,8 @@ export class LipSyncNode {
     const old = this.node;
     old.port.onmessage = null;
     old.onprocessorerror = null;
+    this.stopPolling();
+    this.reader = null;
     this.inputNode.disconnect(old);
     old.disconnect();
     const now = performance.now();
@@ -287,16 +362,29 @@ export class LipSyncNode {
  * @param {BaseAudioContext} audioContext
  * `grid`: 'fine' (default) delivers a face every 10 ms (provisional faces, `final` false, between
  * the 40 ms decisions), 'face' the 40 ms decisions only.
+ * `transport`: 'auto' (default) shares memory with the worklet where the page is cross-origin
+ * isolated and posts batches of faces elsewhere; 'shared' insists on shared memory (a TypeError
+ * where it is not available); 'message' always posts.
  * @param {{model: Uint8Array|ArrayBuffer|null, calibrateSeconds?: number, smooth?: boolean,
- *          grid?: 'fine'|'face', wasmModule?: WebAssembly.Module, testHooks?: boolean}} options
+ *          grid?: 'fine'|'face', transport?: 'auto'|'shared'|'message',
+ *          wasmModule?: WebAssembly.Module, testHooks?: boolean}} options
  * @returns {Promise<LipSyncNode>}
  */
-export async function createLipSync(audioContext, { model, calibrateSeconds = 0, smooth = true, grid = 'fine', wasmModule, testHooks = false } = {}) {
+export async function createLipSync(audioContext, {
+  model, calibrateSeconds = 0, smooth = true, grid = 'fine', transport = 'auto', wasmModule, testHooks = false,
+} = {}) {
   if (!GRIDS.includes(grid)) throw new TypeError(`createLipSync: grid must be 'fine' or 'face', not ${JSON.stringify(grid)}`);
+  if (!TRANSPORTS.includes(transport)) {
+    throw new TypeError(`createLipSync: transport must be 'auto', 'shared' or 'message', not ${JSON.stringify(transport)}`);
+  }
+  if (transport === 'shared' && !canShareMemory()) {
+    throw new TypeError("createLipSync: transport 'shared' needs a cross-origin isolated page (headers Cross-Origin-Opener-Policy: same-origin and Cross-Origin-Embedder-Policy: require-corp); use 'auto' to fall back to messages");
+  }
+  const shared = transport === 'shared' || (transport === 'auto' && canShareMemory());
   const module = wasmModule ?? (await compileEngine());
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
   const bytes = await resolveModel(model);
-  const spawn = (engine) => spawnProcessor(audioContext, { module, model: bytes, testHooks, grid, ...engine });
+  const spawn = (engine) => spawnProcessor(audioContext, { module, model: bytes, testHooks, grid, shared, ...engine });
   const engine = { calibrateSeconds, smooth };
   const lipSync = new LipSyncNode(audioContext, spawn, await spawn(engine), engine);
   /** Sets face.visemes, .blendshapes and .vrm (null without a model). */

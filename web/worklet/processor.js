@@ -1,13 +1,19 @@
 // AudioWorkletProcessor 'lipsync-processor': hands every render quantum to Rust, both to the
-// 10 ms level meter and to the live lip-sync engine (LiveSynth), and posts faces to the page.
+// 10 ms level meter and to the live lip-sync engine (LiveSynth), and hands faces to the page.
 //
 // The page compiles the wasm module once and passes it in processorOptions.module, with the model
 // file's bytes in processorOptions.model (optional: without them only the meter runs). Per
-// quantum nothing is allocated on the Rust side and the JS side reuses its message objects and
-// its views of wasm memory (the clone happens inside postMessage). Faces are copied into one
-// reused record and cloned, not transferred from a pool of buffers: a buffer the page sends back
-// arrives in this scope as a new ArrayBuffer object, so a pool would move the allocation to the
-// return message instead of removing it, and a 61-float clone costs less than that round trip.
+// quantum nothing is allocated on the Rust side and the JS side reuses its records and its views
+// of wasm memory.
+//
+// Transport (processorOptions.ring): in a cross-origin isolated page lipsync.js passes a
+// SharedArrayBuffer and faces and levels are written into it (face-ring.js); no message is posted
+// per face. Without one (a page without COOP/COEP headers), faces are posted in batches
+// (FACES_PER_MESSAGE faces, the levels completed meanwhile riding along), each batch a reused
+// object whose typed arrays are cloned by postMessage. Posting is what the audio thread pays
+// most for besides the engine (bench/README.md), so the batch halves the message rate; a buffer
+// pool with transfers would not help: a buffer the page sends back arrives here as a new
+// ArrayBuffer object, moving the allocation into the return message.
 //
 // Failures: process() never throws. Any error (a JS exception or a Rust panic, whose message the
 // panic hook keeps) in the constructor, in reset or in process is reported once through the port
@@ -15,7 +21,7 @@
 // lipsync.js then replaces the node. A sample rate the engine does not take is not a failure:
 // 'ready' says so (rateError) and only the meter runs.
 //
-// Timing: every quantum's work (meter, engine, messages) is timed and summed per 40 ms of audio
+// Timing: every quantum's work (meter, engine, faces out) is timed and summed per 40 ms of audio
 // (counted in samples, not by a clock). The clock is performance.now() where the worklet has it;
 // Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, whose
 // mean over many frames is the true cost only if quanta start at random points of the
@@ -24,14 +30,18 @@
 // bench/README.md measures the cost with the kernel's clock. The page gets them once a second.
 
 import './polyfill.js';
+import { FaceRingWriter } from './face-ring.js';
 import {
   faceStride, initSync, LevelMeter, LiveSynth, sampleRateRange, takePanicMessage,
 } from '../pkg/lipsync_hmm.js';
 
-/** Levels ride on the next face message (one message instead of two: posting costs the audio
- * thread more than the meter). Without faces (no model) a message carries 5 x 10 ms, 20 a
- * second, which keeps the meter smooth. */
+/** Without the shared ring: levels ride on the next face message (one message instead of two:
+ * posting costs the audio thread more than the meter). Without faces (no model) a message
+ * carries 5 x 10 ms, 20 a second, which keeps the meter smooth. */
 const LEVELS_PER_MESSAGE = 5;
+/** Without the shared ring, faces per message on the 10 ms grid: 50 messages a second, about
+ * the display's rate; a face waits at most 10 ms for its batch. The 40 ms grid posts each. */
+const FACES_PER_MESSAGE = 2;
 /** 40 ms frames kept for the statistics (10 s). */
 const TIMING_HISTORY = 250;
 /** Quanta between statistics messages (about one second at 48 kHz). */
@@ -78,9 +88,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     };
     this.statsMessage = {
       type: 'stats', meanMs: 0, p99Ms: 0, frames: 0, batches: 0, dropped: 0, calibration: 1, clock: clock.name, clockStepMs: clock.stepMs,
-      sessionMs: 0, postMs: 0,
+      sessionMs: 0, postMs: 0, transport: 'message', messages: 0,
     };
     this.facesView = null;
+    this.ring = null;
+    this.faceBatch = null;
+    this.messages = 0;
     this.port.onmessage = (event) => this.onMessage(event.data);
     try {
       const opts = options?.processorOptions ?? {};
@@ -98,13 +111,24 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.inputPtr = this.meter.input_ptr();
       this.capacity = this.meter.input_capacity();
       this.stride = faceStride();
-      this.faceRecord = new Float32Array(this.stride);
-      // grid 'face': only the 40 ms decisions (kind 0, the record's last number) are posted.
+      // grid 'face': only the 40 ms decisions (kind 0, the record's last number) are handed on.
       this.decisionsOnly = opts.grid === 'face';
-      this.faceMessage = {
-        type: 'face', epoch: 0, index: 0, time: 0, contextTime: 0, streamTime: 0, calibration: 1, record: this.faceRecord,
-        levelsFirst: 0, levelsCount: 0, levels: this.batch,
-      };
+      if (opts.ring !== undefined && opts.ring !== null) {
+        if (opts.ringStride !== this.stride) {
+          throw new RangeError(`the page reads face records of ${opts.ringStride} numbers, the engine writes ${this.stride}: lipsync.js and the wasm build differ`);
+        }
+        this.ring = new FaceRingWriter(opts.ring, this.stride);
+        this.statsMessage.transport = 'shared';
+      } else {
+        const capacity = this.decisionsOnly ? 1 : FACES_PER_MESSAGE;
+        this.faceBatch = {
+          type: 'faces', epoch: 0, count: 0, capacity,
+          records: new Float32Array(capacity * this.stride),
+          // contextTime, streamTime, calibration of each face.
+          meta: new Float64Array(capacity * 3),
+          levelsFirst: 0, levelsCount: 0, levels: this.batch,
+        };
+      }
       const [minRate, maxRate] = sampleRateRange();
       const rate = Math.round(sampleRate);
       let rateError = null;
@@ -168,7 +192,10 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.streamFrames = 0;
         this.epoch = data.epoch;
         this.message.epoch = data.epoch;
-        this.faceMessage.epoch = data.epoch;
+        if (this.faceBatch) {
+          this.faceBatch.epoch = data.epoch;
+          this.faceBatch.count = 0;
+        }
         if (this.modelBytes && data.calibrateSeconds !== undefined) {
           this.configure(data.calibrateSeconds, data.smooth ?? true);
         } else if (this.synth) {
@@ -180,6 +207,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.timing.totalMs = 0;
         this.timing.postMs = 0;
         this.timing.totalFrames = 0;
+        this.messages = 0;
       } else if (data?.type === 'test-panic' && this.testHooks) {
         this.meter.panic_on_next_process();
       } else if (data?.type === 'test-overflow' && this.testHooks && this.synth) {
@@ -224,7 +252,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.view.set(block);
     const completed = this.meter.process(length);
     for (let i = 0; i < completed; i++) {
-      this.batch[this.batchCount++] = this.meter.level(i);
+      const level = this.meter.level(i);
+      if (this.ring) {
+        this.ring.writeLevel(level, this.epoch, this.nextFrame++);
+        continue;
+      }
+      this.batch[this.batchCount++] = level;
       this.nextFrame++;
       if (this.batchCount === LEVELS_PER_MESSAGE) {
         const posting = clock.now();
@@ -237,32 +270,47 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       const faces = this.synth.process(length);
       if (faces > 0) {
         const posting = clock.now();
-        this.postFaces(faces);
+        this.handOn(faces);
         this.timing.postMs += clock.now() - posting;
       }
     }
   }
 
-  postFaces(count) {
+  /** Writes the `count` new faces into the ring, or adds them to the batch and posts it when full. */
+  handOn(count) {
     // A face may have made wasm memory grow in principle; the views are checked first.
     this.refreshView();
     const all = this.facesView;
-    const record = this.faceRecord;
+    const stride = this.stride;
+    const streamTime = this.streamFrames / sampleRate;
+    const calibration = this.synth.calibration_progress();
     for (let i = 0; i < count; i++) {
+      const base = i * stride;
+      if (this.decisionsOnly && all[base + stride - 1] !== 0) continue;
+      if (this.ring) {
+        this.ring.writeFace(all, base, this.epoch, currentTime, streamTime, calibration);
+        continue;
+      }
+      const batch = this.faceBatch;
+      const at = batch.count * stride;
       // An element loop: subarray() would make a view object per face.
-      const base = i * this.stride;
-      for (let k = 0; k < this.stride; k++) record[k] = all[base + k];
-      if (this.decisionsOnly && record[this.stride - 1] !== 0) continue;
-      this.faceMessage.index = record[0];
-      this.faceMessage.time = record[this.stride - 2] / 1000;
-      this.faceMessage.contextTime = currentTime;
-      this.faceMessage.streamTime = this.streamFrames / sampleRate;
-      this.faceMessage.calibration = this.synth.calibration_progress();
-      this.faceMessage.levelsFirst = this.nextFrame - this.batchCount;
-      this.faceMessage.levelsCount = this.batchCount;
-      this.port.postMessage(this.faceMessage);
-      this.batchCount = 0;
+      for (let k = 0; k < stride; k++) batch.records[at + k] = all[base + k];
+      batch.meta[batch.count * 3] = currentTime;
+      batch.meta[batch.count * 3 + 1] = streamTime;
+      batch.meta[batch.count * 3 + 2] = calibration;
+      batch.count++;
+      if (batch.count === batch.capacity) this.postBatch();
     }
+  }
+
+  postBatch() {
+    const batch = this.faceBatch;
+    batch.levelsFirst = this.nextFrame - this.batchCount;
+    batch.levelsCount = this.batchCount;
+    this.port.postMessage(batch);
+    this.messages++;
+    batch.count = 0;
+    this.batchCount = 0;
   }
 
   /** Adds one quantum's cost to the current 40 ms frame; closes frames and sends statistics. */
@@ -306,6 +354,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     m.batches = t.count;
     m.dropped = this.synth ? this.synth.dropped() : 0;
     m.calibration = this.synth ? this.synth.calibration_progress() : 1;
+    m.messages = this.messages;
     this.port.postMessage(m);
   }
 
@@ -313,6 +362,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.message.first = this.nextFrame - this.batchCount;
     this.message.count = this.batchCount;
     this.port.postMessage(this.message);
+    this.messages++;
     this.batchCount = 0;
   }
 
