@@ -102,7 +102,7 @@ function threadCosts(threads, before, after, streamSeconds) {
  * One microphone run of `seconds` (audio clock) on the demo page with `wav` as the fake
  * microphone. Returns what the page recorded.
  */
-function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ...where }) {
+function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ab = false, ...where }) {
   return withPage({ ...where, wav, modelDir }, async (page, url) => {
     await page.goto(`${url}/index.html${query}`);
     await page.waitForFunction(() => /Ready/.test(document.getElementById('status').textContent), null, { timeout: 30_000 });
@@ -132,29 +132,85 @@ function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), r
       audio = chunk.audio;
     }
     const cpuEnd = audioThreads.map(threadCpuNs);
+    // The replay shares the cores: the comparison waits for it.
+    const replayResult = await replayed;
+    const processorAB = ab ? await connectedVsIdle(page, audioThreads) : null;
     const end = await page.evaluate(() => ({
       levels: window.lipsync.levels(),
       dropped: window.lipsync.track.dropped,
       errors: window.lipsync.errors,
       sampleRate: window.lipsync.sampleRate,
+      transport: window.lipsync.transport,
       calibrationTexts: window.lipsync.calibrationTexts,
       latency: document.getElementById('latency').textContent,
       audioLatency: window.lipsync.audioLatency(),
       frames: window.lipsync.frames,
     }));
     const streamSeconds = audio - startAudio;
-    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed: await replayed, ...end };
+    return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed: replayResult, processorAB, ...end };
   });
 }
 
-/** Seconds of audio each replay phase runs. */
-const REPLAY_SECONDS = 8;
+/** Rounds of the connected/idle comparison, and the seconds of each half. */
+const AB_ROUNDS = 10;
+const AB_SECONDS = 2;
+/** The audio thread's CPU time is read every WINDOW_MS for its distribution per 40 ms. */
+const WINDOW_MS = 40;
+
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+/**
+ * Our processor's share of the real audio thread: the microphone connected to the worklet
+ * (meter, engine, faces out) and disconnected (process() finds no input and returns) in turns of
+ * AB_SECONDS, the thread's CPU time read from the kernel every WINDOW_MS; the page draws
+ * throughout. Means are CPU ms per 40 ms of wall time (the audio clock runs in real time); the
+ * windows give the whole thread's 99th percentile per 40 ms, which bounds our processor's.
+ */
+async function connectedVsIdle(page, threads) {
+  const spent = { connected: 0, idle: 0 };
+  const wall = { connected: 0, idle: 0 };
+  const windows = { connected: [], idle: [] };
+  const cpuNow = () => threads.reduce((sum, t) => sum + threadCpuNs(t), 0);
+  for (let round = 0; round < AB_ROUNDS; round++) {
+    for (const state of round % 2 ? ['idle', 'connected'] : ['connected', 'idle']) {
+      await page.evaluate((on) => window.lipsync.connectMicrophone(on), state === 'connected');
+      // The first quanta after a switch belong to neither state.
+      await sleep(100);
+      const t0 = process.hrtime.bigint();
+      const cpu0 = cpuNow();
+      let t = t0;
+      let cpu = cpu0;
+      while (Number(t - t0) < AB_SECONDS * 1e9) {
+        await sleep(WINDOW_MS);
+        const tNext = process.hrtime.bigint();
+        const cpuNext = cpuNow();
+        windows[state].push(((cpuNext - cpu) / 1e6) * (40e6 / Number(tNext - t)));
+        t = tNext;
+        cpu = cpuNext;
+      }
+      wall[state] += Number(t - t0) / 1e9;
+      spent[state] += (cpu - cpu0) / 1e6;
+    }
+  }
+  await page.evaluate(() => window.lipsync.connectMicrophone(true));
+  const connected = spent.connected / (wall.connected / 0.04);
+  const idle = spent.idle / (wall.idle / 0.04);
+  return {
+    rounds: AB_ROUNDS, seconds: AB_SECONDS, windowMs: WINDOW_MS,
+    connectedMsPer40: connected, idleMsPer40: idle, processorMsPer40: connected - idle,
+    connectedP99Ms: quantile(windows.connected, 0.99), idleP99Ms: quantile(windows.idle, 0.99),
+  };
+}
+
+/** Seconds of audio each replay phase runs, in REPLAY_ROUNDS blocks taking turns. */
+const REPLAY_SECONDS = 10;
+const REPLAY_ROUNDS = 10;
 
 /**
  * Runs bench/web/processor-replay.js in the page while it draws: the page's own worklet
- * processor fed `wav` (served from bench/.work) quantum by quantum, phase by phase ('paced',
- * 'silent', 'pacing', 'tight'), with the Worker thread's CPU time read from the kernel around
- * each phase.
+ * processor fed `wav` (served from bench/.work) quantum by quantum, in phases ('shared',
+ * 'message', 'silent', 'pacing', 'tight') taking turns in 1 s blocks, with the Worker thread's CPU
+ * time read from the kernel around each block.
  */
 async function replayProcessor(page, wav) {
   await page.evaluate(async (wavName) => {
@@ -172,24 +228,38 @@ async function replayProcessor(page, wav) {
     const channel = new MessageChannel();
     const replay = { worker, rate, messages: 0 };
     channel.port2.onmessage = () => replay.messages++;
+    // The page's own ring layout; the replayed processor writes into it as the worklet would.
+    const { createFaceRing } = await import('/worklet/face-ring.js');
+    const { FACE_STRIDE: ringStride } = await import('/lipsync.js');
+    const ring = createFaceRing(ringStride);
     replay.ask = (message, transfer = []) => new Promise((resolve, reject) => {
       worker.onmessage = ({ data }) => (data.error ? reject(new Error(data.error)) : resolve(data.result));
       worker.postMessage(message, transfer);
     });
     window.benchReplay = replay;
-    await replay.ask({ cmd: 'init', module, model, samples, rate, port: channel.port1 }, [channel.port1]);
+    await replay.ask({ cmd: 'init', module, model, samples, rate, port: channel.port1, ring, ringStride }, [channel.port1]);
   }, basename(wav));
   const workerThreads = () => threadsBelow(processesWith(wav), /^DedicatedWorker/);
+  const names = ['shared', 'message', 'silent', 'pacing', 'tight'];
+  const cpuNs = Object.fromEntries(names.map((n) => [n, 0]));
+  const messages = Object.fromEntries(names.map((n) => [n, 0]));
+  for (let round = 0; round < REPLAY_ROUNDS; round++) {
+    // Each round in another order: no phase always follows the same one.
+    const order = names.map((_, k) => names[(k + round) % names.length]);
+    for (const name of order) {
+      const threads = workerThreads();
+      const before = threads.map(threadCpuNs);
+      const messagesBefore = await page.evaluate(() => window.benchReplay.messages);
+      await page.evaluate(({ name, seconds }) => window.benchReplay.ask({ cmd: 'block', name, seconds }), { name, seconds: REPLAY_SECONDS / REPLAY_ROUNDS });
+      const after = threads.map(threadCpuNs);
+      cpuNs[name] += after.reduce((sum, t, k) => sum + (t - before[k]), 0);
+      messages[name] += (await page.evaluate(() => window.benchReplay.messages)) - messagesBefore;
+    }
+  }
+  const timed = await page.evaluate(() => window.benchReplay.ask({ cmd: 'results' }));
   const phases = {};
-  for (const name of ['paced', 'silent', 'pacing', 'tight']) {
-    const threads = workerThreads();
-    const before = threads.map(threadCpuNs);
-    const messagesBefore = await page.evaluate(() => window.benchReplay.messages);
-    const result = await page.evaluate(({ name, seconds }) => window.benchReplay.ask({ cmd: 'phase', name, seconds }), { name, seconds: REPLAY_SECONDS });
-    const after = threads.map(threadCpuNs);
-    const messages = (await page.evaluate(() => window.benchReplay.messages)) - messagesBefore;
-    const cpuMs = after.reduce((sum, t, k) => sum + (t - before[k]) / 1e6, 0);
-    phases[name] = { ...result, cpuMsPer40: cpuMs / (REPLAY_SECONDS / 0.04), messagesPerSecond: messages / REPLAY_SECONDS };
+  for (const name of names) {
+    phases[name] = { ...timed[name], cpuMsPer40: cpuNs[name] / 1e6 / (REPLAY_SECONDS / 0.04), messagesPerSecond: messages[name] / REPLAY_SECONDS };
   }
   const rate = await page.evaluate(() => {
     window.benchReplay.worker.terminate();
@@ -247,6 +317,13 @@ function summariseStats(stats) {
   };
 }
 
+/** `query` (a URL search string, possibly empty) with `name=value` added. */
+function withParam(query, name, value) {
+  const params = new URLSearchParams(query);
+  params.set(name, value);
+  return `?${params}`;
+}
+
 /** Levels -> file clock, for an input file that the fake microphone loops. */
 function alignToFile(levels, wav) {
   const { rate, samples } = readWav(wav);
@@ -284,6 +361,7 @@ function analyseSession(s, kind, input) {
     worklet: summariseStats(s.stats),
     audioThreads: s.threads,
     pageCostLine: s.latency,
+    transport: s.transport,
   };
   const aligned = alignToFile(s.levels, input.wav);
   base.levelAlignment = { r: aligned.r, driftMs: aligned.driftMs };
@@ -333,10 +411,16 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   out.aah = analyseSession(await pageRun({ repo, work, pkgDir, webDir, wav: bursts.wav, seconds: burstSeconds + 1, query, log }), 'bursts', bursts);
   if (existsSync(join(corpus, 'index.csv'))) {
     const grid = gridInput(corpus, work, quick ? 4 : GRID_CLIPS, split);
-    log(`drawn: ${grid.clips.length} GRID ${split} clips, ${grid.seconds.toFixed(1)} s through the page's microphone`);
-    const played = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true });
+    log(`drawn: ${grid.clips.length} GRID ${split} clips, ${grid.seconds.toFixed(1)} s through the page's microphone (faces through shared memory, then the processor replayed)`);
+    const played = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true, ab: true });
     out.grid = analyseSession(played, 'speech', grid);
     out.grid.processorReplay = played.replayed;
+    out.grid.processorAB = played.processorAB;
+    // The same page as on a host without COOP/COEP: the faces posted in batches.
+    log(`drawn: the same clips with ?transport=message (the path of a page without cross-origin isolation)`);
+    const posted = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query: withParam(query, 'transport', 'message'), log, ab: true });
+    out.gridMessages = analyseSession(posted, 'speech', grid);
+    out.gridMessages.processorAB = posted.processorAB;
   } else {
     out.grid = { skipped: `no corpus at ${corpus}` };
     log(`drawn: GRID part skipped, no corpus at ${corpus} (pass --corpus DIR)`);
@@ -355,6 +439,7 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
     meterOnly: { sampleRate: meter.sampleRate, seconds: meter.streamSeconds, cpuMsPer40: sumCpu(meter.threads), worklet: summariseStats(meter.stats) },
     engineAah: { cpuMsPer40: sumCpu(out.aah.audioThreads) },
     engineGrid: out.grid.audioThreads ? { cpuMsPer40: sumCpu(out.grid.audioThreads) } : null,
+    engineGridMessages: out.gridMessages ? { cpuMsPer40: sumCpu(out.gridMessages.audioThreads) } : null,
   };
   out.loadAverageAfter = loadavg();
   return out;

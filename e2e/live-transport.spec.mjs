@@ -109,3 +109,60 @@ test('the transport option: a bad value and shared memory where there is none ar
   expect(errors.bogus).toBe("TypeError: createLipSync: transport must be 'auto', 'shared' or 'message', not \"fast\"");
   expect(errors.auto).toBe('message');
 });
+
+test('the shared ring: in order, the oldest lost and counted when the page falls behind, torn slots refused', async ({ page }) => {
+  await page.goto('/');
+  const got = await page.evaluate(async () => {
+    const { createFaceRing, FaceRingReader, FaceRingWriter, RING_FACES, RING_LEVELS } = await import('/worklet/face-ring.js');
+    const stride = 5;
+    const ring = createFaceRing(stride);
+    const writer = new FaceRingWriter(ring, stride);
+    const reader = new FaceRingReader(ring, stride);
+    const record = new Float32Array(stride);
+    const write = (n, epoch = 1) => {
+      record.fill(n);
+      writer.writeFace(record, 0, epoch, n / 100, n / 100 + 0.5, 1);
+    };
+    const take = () => {
+      const faces = [];
+      const runs = [];
+      reader.drain(
+        (r, epoch, contextTime, streamTime) => faces.push({ first: r[0], last: r[stride - 1], epoch, contextTime, streamTime }),
+        (epoch, first, levels, count) => runs.push({ epoch, first, values: Array.from(levels.subarray(0, count)) }),
+      );
+      return { faces, runs };
+    };
+    const out = {};
+    for (let n = 0; n < 10; n++) write(n);
+    out.inOrder = take().faces;
+    // The page falls 300 faces behind: the newest RING_FACES remain, the rest are counted.
+    for (let n = 10; n < 310; n++) write(n);
+    const behind = take().faces;
+    out.behind = { count: behind.length, first: behind[0].first, last: behind.at(-1).first, missed: reader.missed, capacity: RING_FACES };
+    // The writer laps the reader while it copies: slots it has begun to overwrite are refused.
+    for (let n = 310; n < 320; n++) write(n);
+    const lapped = [];
+    reader.drain((r) => {
+      lapped.push(r[0]);
+      if (lapped.length === 1) for (let n = 320; n < 320 + RING_FACES; n++) write(n);
+    }, () => {});
+    out.lapped = { values: lapped, missed: reader.missed };
+    // Levels come as runs of consecutive numbers of one epoch.
+    for (let k = 0; k < 3; k++) writer.writeLevel(0.1 * k, 1, 40 + k);
+    for (let k = 0; k < 2; k++) writer.writeLevel(0.5, 2, k);
+    out.levels = take().runs;
+    out.levelCapacity = RING_LEVELS;
+    return out;
+  });
+  expect(got.inOrder.map((f) => f.first)).toEqual([0, 1, 2, 3, 4, 5, 6, 7, 8, 9]);
+  expect(got.inOrder.every((f) => f.first === f.last && f.epoch === 1)).toBe(true);
+  expect(got.inOrder[3].streamTime).toBeCloseTo(0.53, 9);
+  expect(got.behind).toEqual({ count: got.behind.capacity, first: 310 - got.behind.capacity, last: 309, missed: 310 - 10 - got.behind.capacity, capacity: got.behind.capacity });
+  // The first face was read before the lap; the other nine slots now hold the newer faces.
+  expect(got.lapped.values).toEqual([310]);
+  expect(got.lapped.missed).toBe(got.behind.missed + 9);
+  expect(got.levels).toEqual([
+    { epoch: 1, first: 40, values: [0, expect.closeTo(0.1, 6), expect.closeTo(0.2, 6)] },
+    { epoch: 2, first: 0, values: [0.5, 0.5] },
+  ]);
+});

@@ -77,6 +77,25 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
     expect(problems).toEqual([]);
   });
 
+  test('waiting calibration (?calibrate-wait=1.5): the mouth stays closed through the first word, then follows', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page, '?calibrate-wait=1.5');
+    const run = await record(page, 4);
+    const { onset, end, during } = firstWord(run);
+    const widestDuring = Math.max(...during.map((d) => d.lipHeight));
+    const after = run.drawn.filter((d) => d.streamTime > 1.6);
+    const widestAfter = Math.max(...after.map((d) => d.lipHeight));
+    console.log(`waiting: word ${onset.toFixed(2)}-${end.toFixed(2)} s, widest drawn in it ${widestDuring.toFixed(3)}, after the calibration ${widestAfter.toFixed(3)} (closed ${run.closed.toFixed(3)})`);
+    // The paper's calibration: one closed shape until the period is over, then the face moves.
+    expect(widestDuring).toBeLessThan(run.closed + 0.02);
+    expect(widestAfter).toBeGreaterThan(run.closed + OPEN_BY);
+    expect(run.faces.filter((f) => f.streamTime < onset + 0.5).every((f) => f.source === 'silence')).toBe(true);
+    expect(run.texts.some((t) => /the mouth stays closed until it is done/.test(t))).toBe(true);
+    expect(run.texts).toContain('Calibrated.');
+    expect(run.errors).toEqual([]);
+    expect(problems).toEqual([]);
+  });
+
   test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
     test.setTimeout(90_000);
     const problems = watchConsole(page);
@@ -138,9 +157,64 @@ test('the live track draws each face at the centre of its 40 ms, interpolates, e
 
 test('a URL parameter the page cannot use is named, and the defaults are used', async ({ page }) => {
   await page.goto('/?ahead=fast&calibrate=-1');
-  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected a number from 0 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected 0 \(adapt continuously\) or a number of seconds from 0\.1 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
   await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
   await page.getByRole('button', { name: 'Start microphone' }).click();
   // The default calibration (3 s) is in use.
   await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
+});
+
+test('calibration parameters the engine cannot take are named, and the default calibration is used', async ({ page }) => {
+  const cases = [
+    ['?calibrate=0.05', 'URL parameter calibrate=0.05 ignored: expected 0 (adapt continuously) or a number of seconds from 0.1 to 30'],
+    ['?calibrate-wait=0', 'URL parameter calibrate-wait=0 ignored: expected a number of seconds from 0.1 to 30'],
+    ['?calibrate-wait=soon', 'URL parameter calibrate-wait=soon ignored: expected a number of seconds from 0.1 to 30'],
+    ['?calibrate=2&calibrate-wait=2', 'URL parameters calibrate and calibrate-wait ignored: give one of them'],
+  ];
+  for (const [query, message] of cases) {
+    await page.goto(`/${query}`);
+    await expect(page.locator('#status'), query).toContainText(message, { timeout: 20_000 });
+    await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  }
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
+  await expect(page.locator('#calibration-result')).toHaveText(/the face already follows you/);
+});
+
+test('createLipSync and reset() refuse calibration options the engine cannot take, with the reason', async ({ page }) => {
+  await page.goto('/');
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+  const got = await page.evaluate(async () => {
+    const { createLipSync } = await import('/lipsync.js');
+    const context = new AudioContext();
+    const attempt = (options) => createLipSync(context, { model: null, ...options }).then(() => 'resolved', (err) => `${err.name}: ${err.message}`);
+    const out = {
+      negative: await attempt({ calibrateSeconds: -1 }),
+      tiny: await attempt({ calibrateSeconds: 0.05 }),
+      nan: await attempt({ calibrateSeconds: NaN }),
+      long: await attempt({ calibrateSeconds: 601 }),
+      waitWithoutCalibration: await attempt({ waitForCalibration: true }),
+      waitNotBoolean: await attempt({ calibrateSeconds: 3, waitForCalibration: 'yes' }),
+    };
+    const node = await createLipSync(context, { model: null });
+    try {
+      node.reset({ calibrateSeconds: 0.01 });
+      out.reset = 'accepted';
+    } catch (err) {
+      out.reset = `${err.name}: ${err.message}`;
+    }
+    out.epochAfterRefusedReset = node.epoch;
+    await context.close();
+    return out;
+  });
+  const range = 'calibrateSeconds must be 0 (adapt continuously) or 0.1 to 600 seconds';
+  expect(got.negative).toBe(`RangeError: createLipSync: ${range}, not -1`);
+  expect(got.tiny).toBe(`RangeError: createLipSync: ${range}, not 0.05`);
+  expect(got.nan).toBe(`RangeError: createLipSync: ${range}, not NaN`);
+  expect(got.long).toBe(`RangeError: createLipSync: ${range}, not 601`);
+  expect(got.waitWithoutCalibration).toBe('RangeError: createLipSync: waitForCalibration needs calibrateSeconds > 0 (with 0 the means adapt and there is nothing to wait for)');
+  expect(got.waitNotBoolean).toBe('TypeError: createLipSync: waitForCalibration must be true or false, not "yes"');
+  expect(got.reset).toBe(`RangeError: reset: ${range}, not 0.01`);
+  // A refused reset changes nothing: the stream goes on.
+  expect(got.epochAfterRefusedReset).toBe(0);
 });

@@ -135,7 +135,7 @@ test('the tarball holds the modules, engine, worklet, worker, model, types and p
   const expected = [
     'README.md', 'package.json', 'docs/avatars.md', 'docs/js-api.md', 'models/default.lsm', 'web/avatar.js',
     'web/face.js', 'web/live-track.js', 'web/lipsync.d.ts', 'web/lipsync.js', 'web/pkg/lipsync_hmm.js', 'web/pkg/lipsync_hmm_bg.wasm',
-    'web/worker.js', 'web/worklet/polyfill.js', 'web/worklet/processor.js',
+    'web/worker.js', 'web/worklet/face-ring.js', 'web/worklet/polyfill.js', 'web/worklet/processor.js',
   ].map((f) => `package/${f}`).sort();
   expect(list).toEqual(expected);
   const installed = join(app, 'node_modules/lipsync-hmm');

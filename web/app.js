@@ -3,7 +3,7 @@
 // meter, the lip-height plot and the status lines. All engine access goes through lipsync.js.
 
 import {
-  compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, FALLBACK_SAMPLE_RATE,
+  CALIBRATE_RANGE, canShareMemory, compileEngine, supportsEngine, createEyes, createLipSync, decodeToMono, drawFace, FACE_SECONDS, FALLBACK_SAMPLE_RATE,
   isWav, LiveTrack, loadModel, OfflineSynthesizer, SampleRateError, SHAPE_LENGTH, StreamClock,
 } from './lipsync.js';
 import { NEUTRAL_SHAPE } from './face-shapes.js';
@@ -15,14 +15,20 @@ const HISTORY_FRAMES = 400; // 4 s of 10 ms levels under the meter
 const PARAMS = new URLSearchParams(location.search);
 /** URL parameters that were not understood: shown once the page is up, their defaults used. */
 const paramErrors = [];
+/** Longest calibration the page offers (s); the engine's shortest is CALIBRATE_RANGE[0]. */
+const MAX_CALIBRATE_SECONDS = 30;
 /**
- * Seconds of speech the microphone calibrates on (the paper calibrates the means on a few
- * seconds of the speaker's voice; the face moves meanwhile). `?calibrate=0` adapts continuously
- * from the start, as "Skip calibration" does.
+ * The microphone's calibration: `seconds` of audio it calibrates on (the paper calibrates the
+ * means on a few seconds of the speaker's voice), the face moving meanwhile (`?calibrate=S`,
+ * default 3; 0 adapts continuously from the start, as "Skip calibration" does) or, with
+ * `?calibrate-wait=S`, the mouth closed until the S seconds are over (the paper's mode, the
+ * command line's --calibrate-wait).
  */
-const CALIBRATE_SECONDS = numberParam('calibrate', 3, 0, 30);
+const CALIBRATION = calibrationParams();
 /** How far (s) the drawn mouth may run ahead of the newest face along its motion (`?ahead=`). */
 const DRAW_AHEAD_SECONDS = numberParam('ahead', 0.01, 0, 0.1);
+/** How the worklet hands faces over (`?transport=auto|shared|message`, see createLipSync). */
+const TRANSPORT = sharedOrAuto(choiceParam('transport', 'auto', ['auto', 'shared', 'message']));
 /** Optional AudioContext sample rate (`?sampleRate=`); default: the output device's. */
 const SAMPLE_RATE = numberParam('sampleRate', null, 8000, 192000);
 const MODEL_URL = new URL('/models/default.lsm', import.meta.url);
@@ -40,6 +46,47 @@ function numberParam(name, fallback, min, max) {
     return fallback;
   }
   return value;
+}
+
+/** `?calibrate=` or `?calibrate-wait=` (not both): {seconds, wait}; bad values named, default used. */
+function calibrationParams() {
+  const fallback = { seconds: 3, wait: false };
+  if (PARAMS.has('calibrate') && PARAMS.has('calibrate-wait')) {
+    paramErrors.push('URL parameters calibrate and calibrate-wait ignored: give one of them (calibrate-wait=S keeps the mouth closed while it calibrates)');
+    return fallback;
+  }
+  const wait = PARAMS.has('calibrate-wait');
+  const name = wait ? 'calibrate-wait' : 'calibrate';
+  if (!PARAMS.has(name)) return fallback;
+  const raw = PARAMS.get(name);
+  const seconds = Number(raw);
+  const [min] = CALIBRATE_RANGE;
+  const allowsZero = !wait;
+  const ok = raw.trim() !== '' && Number.isFinite(seconds)
+    && ((allowsZero && seconds === 0) || (seconds >= min && seconds <= MAX_CALIBRATE_SECONDS));
+  if (!ok) {
+    const expected = `${allowsZero ? '0 (adapt continuously) or ' : ''}a number of seconds from ${min} to ${MAX_CALIBRATE_SECONDS}`;
+    paramErrors.push(`URL parameter ${name}=${raw} ignored: expected ${expected}`);
+    return fallback;
+  }
+  return { seconds, wait };
+}
+
+function choiceParam(name, fallback, choices) {
+  if (!PARAMS.has(name)) return fallback;
+  const value = PARAMS.get(name);
+  if (!choices.includes(value)) {
+    paramErrors.push(`URL parameter ${name}=${value} ignored: expected ${choices.join(', ')}`);
+    return fallback;
+  }
+  return value;
+}
+
+/** `?transport=shared` where the page is not cross-origin isolated: named, and 'auto' used. */
+function sharedOrAuto(transport) {
+  if (transport !== 'shared' || canShareMemory()) return transport;
+  paramErrors.push('URL parameter transport=shared ignored: this page is not cross-origin isolated (it needs the COOP/COEP headers), so faces are posted');
+  return 'auto';
 }
 
 const $ = (id) => document.getElementById(id);
@@ -115,6 +162,16 @@ const debug = {
   closedLipHeight: () => (synthesizer ? lipHeightOf(synthesizer.silenceShape) : null),
   /** The AudioContext's base and output latency (s), null before it exists. */
   audioLatency: () => (context ? { base: context.baseLatency, output: context.outputLatency ?? null } : null),
+  /** Connects (true) or disconnects (false) the microphone from the worklet, which then idles:
+   * the bench compares the audio thread's CPU time with and without our processor's work. */
+  connectMicrophone(on) {
+    if (!mic || !lipSync) return false;
+    if (on === (mic.toWorklet !== false)) return true;
+    if (on) mic.source.connect(lipSync.input);
+    else mic.source.disconnect(lipSync.input);
+    mic.toWorklet = on;
+    return true;
+  },
   /** Closes the audio graph; the next start makes a new AudioContext at `sampleRate` (default:
    * the device's), as after a change of device. */
   async restartAudio({ sampleRate = null } = {}) {
@@ -169,7 +226,7 @@ function reportErrorOnce(message) {
 }
 
 async function startLipSync(ctx, model) {
-  return createLipSync(ctx, { model, wasmModule, calibrateSeconds: 0, testHooks: TEST_HOOKS });
+  return createLipSync(ctx, { model, wasmModule, calibrateSeconds: 0, transport: TRANSPORT, testHooks: TEST_HOOKS });
 }
 
 /** The AudioContext and the live engine; a device rate the engine does not take is resampled. */
@@ -248,7 +305,9 @@ function showCalibration(progress) {
   if (!lipSync?.hasModel) text = 'No model: nothing to calibrate.';
   else if (calibrationSkipped) text = 'Skipped: adapting continuously.';
   else if (adaptive) text = 'Adapting continuously.';
-  else text = progress >= 1 ? 'Calibrated.' : `Calibrating… ${Math.round(progress * 100)} % (the face already follows you)`;
+  else if (progress >= 1) text = 'Calibrated.';
+  else if (CALIBRATION.wait) text = `Calibrating… ${Math.round(progress * 100)} % (the mouth stays closed until it is done)`;
+  else text = `Calibrating… ${Math.round(progress * 100)} % (the face already follows you)`;
   if (el.calResult.textContent !== text) {
     el.calResult.textContent = text;
     debug.calibrationTexts.push(text);
@@ -318,14 +377,14 @@ async function toggleMic() {
     shapeOverride = null;
     debug.state = 'mic';
     calibrationSkipped = false;
-    debug.calibrating = lipSync.hasModel && CALIBRATE_SECONDS > 0;
+    debug.calibrating = lipSync.hasModel && CALIBRATION.seconds > 0;
     debug.calibrationTexts = [];
-    lipSync.reset({ calibrateSeconds: lipSync.hasModel ? CALIBRATE_SECONDS : undefined });
+    lipSync.reset(lipSync.hasModel ? { calibrateSeconds: CALIBRATION.seconds, waitForCalibration: CALIBRATION.wait } : {});
     source.connect(lipSync.input);
     el.mic.setAttribute('aria-pressed', 'true');
     el.mic.textContent = 'Stop microphone';
     showCalibration(debug.calibrating ? 0 : 1);
-    const hint = debug.calibrating ? ` Speak for about ${CALIBRATE_SECONDS} s to calibrate.` : '';
+    const hint = debug.calibrating ? ` Speak for about ${CALIBRATION.seconds} s to calibrate.` : '';
     const resampled = debug.resampled ? ` ${debug.resampled.message}` : '';
     setStatus(`Listening to the microphone at ${context.sampleRate} Hz.${lipSync.hasModel ? hint : ' No model: level meter only.'}${resampled}`);
   } catch (err) {

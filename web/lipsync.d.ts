@@ -92,10 +92,23 @@ export type ModelSource = Uint8Array | ArrayBuffer | ArrayBufferView | URL | str
 export interface LipSyncOptions {
   /** Default: the packaged model. `null`: the level meter only. */
   model?: ModelSource;
-  /** > 0: calibrate on that many seconds of speech first; 0 (default): adapt continuously. */
+  /** 0 (default): adapt continuously; 0.1 to 600 (`CALIBRATE_RANGE`): calibrate on that many
+   * seconds of audio first, the face moving meanwhile. Other values throw a RangeError. */
   calibrateSeconds?: number;
+  /** With calibrateSeconds > 0: keep the mouth closed until the calibration is over (the
+   * paper's mode). Default false. */
+  waitForCalibration?: boolean;
   /** Real-time smoothing with the previous face (default true). */
   smooth?: boolean;
+  /** 'fine' (default): a face every 10 ms (provisional faces between the 40 ms decisions);
+   * 'face': the 40 ms decisions only. */
+  grid?: 'fine' | 'face';
+  /**
+   * How the worklet hands faces to the page. 'auto' (default): shared memory where the page is
+   * cross-origin isolated (`canShareMemory()`), batches of posted messages elsewhere; 'shared':
+   * shared memory or a TypeError; 'message': always posted.
+   */
+  transport?: 'auto' | 'shared' | 'message';
   /** A compiled engine module (default: `compileEngine()`). */
   wasmModule?: WebAssembly.Module;
   /** Enables the failure-injection hooks of docs/robustness.md (tests only). */
@@ -113,11 +126,18 @@ export interface LipSyncStats {
   clockStepMs: number;
   dropped: number;
   calibration: number;
+  /** How faces reach the page. */
+  transport: 'shared' | 'message';
+  /** Messages with faces or levels posted since the last reset (0 with shared memory). */
+  messages: number;
+  /** Faces and levels overwritten in shared memory before the page read them (0 with messages). */
+  missed: number;
 }
 
 export interface ResetOptions {
   calibrateSeconds?: number;
   smooth?: boolean;
+  waitForCalibration?: boolean;
 }
 
 /** Live lip sync in an AudioWorklet. */
@@ -127,6 +147,8 @@ export class LipSyncNode {
   readonly input: AudioWorkletNode;
   /** Whether a model runs (false: level meter only). */
   readonly hasModel: boolean;
+  /** 'shared': faces come through shared memory; 'message': posted in batches. */
+  readonly transport: 'shared' | 'message';
   /** The mapper that sets each face's avatar weights (null without a model). */
   readonly avatar: AvatarMapper | null;
   onface: ((face: LiveFace) => void) | null;
@@ -141,7 +163,20 @@ export class LipSyncNode {
   disconnect(...args: unknown[]): void;
   /** Starts over: face 0 is the next quantum. Returns the new epoch. */
   reset(options?: ResetOptions): number;
+  /**
+   * Delivers what the worklet wrote to shared memory since the last call (`onface`,
+   * `onlevels`). Runs at every animation frame by itself; call it first in your own frame
+   * callback to draw the newest face in that frame. Does nothing with the 'message' transport.
+   */
+  poll(): void;
 }
+
+/** Whether this page can share memory with its AudioWorklet (it is cross-origin isolated). */
+export function canShareMemory(): boolean;
+/** The shortest and longest calibration the engine takes, in seconds: [0.1, 600]. */
+export const CALIBRATE_RANGE: readonly [number, number];
+/** Numbers in a face record (header, shape, audio_end_ms, kind). */
+export const FACE_STRIDE: number;
 
 /**
  * Live lip sync of whatever is connected to `lipSync.input`. Rejects with

@@ -18,7 +18,7 @@ const HEADER = 7;
 /** Numbers after the shape in a face record: audio_end_ms, kind. */
 const TRAILER = 2;
 /** Numbers in a face record. */
-const FACE_STRIDE = HEADER + SHAPE_LENGTH + TRAILER;
+export const FACE_STRIDE = HEADER + SHAPE_LENGTH + TRAILER;
 /** Values of the `grid` option of createLipSync. */
 const GRIDS = ['fine', 'face'];
 /** Values of the `transport` option of createLipSync. */
@@ -26,6 +26,24 @@ const TRANSPORTS = ['auto', 'shared', 'message'];
 /** With the shared ring, how often (ms) faces are also read when no animation frame comes (a
  * hidden tab): the ring holds 2.56 s, more than a throttled tab's 1 s timers. */
 const POLL_MS = 100;
+
+/** The shortest and longest calibration the engine takes, in seconds (0 adapts instead). */
+export const CALIBRATE_RANGE = Object.freeze([0.1, 600]);
+
+/** Throws unless the calibration options are ones the engine takes (`where` names the caller). */
+function checkCalibration(where, calibrateSeconds, waitForCalibration) {
+  const [min, max] = CALIBRATE_RANGE;
+  if (typeof calibrateSeconds !== 'number' || !Number.isFinite(calibrateSeconds) || calibrateSeconds < 0
+      || (calibrateSeconds > 0 && calibrateSeconds < min) || calibrateSeconds > max) {
+    throw new RangeError(`${where}: calibrateSeconds must be 0 (adapt continuously) or ${min} to ${max} seconds, not ${String(calibrateSeconds)}`);
+  }
+  if (typeof waitForCalibration !== 'boolean') {
+    throw new TypeError(`${where}: waitForCalibration must be true or false, not ${JSON.stringify(waitForCalibration)}`);
+  }
+  if (waitForCalibration && calibrateSeconds === 0) {
+    throw new RangeError(`${where}: waitForCalibration needs calibrateSeconds > 0 (with 0 the means adapt and there is nothing to wait for)`);
+  }
+}
 
 /** Whether this page can share memory with its AudioWorklet (it is cross-origin isolated). */
 export function canShareMemory() {
@@ -332,10 +350,11 @@ export class LipSyncNode {
    * Starts over: face 0 and level 0 are the next quantum. `calibrateSeconds` > 0 calibrates on
    * that much speech first (the paper); 0 adapts continuously.
    */
-  reset({ calibrateSeconds, smooth = true } = {}) {
+  reset({ calibrateSeconds, smooth = true, waitForCalibration = false } = {}) {
+    if (calibrateSeconds !== undefined) checkCalibration('reset', calibrateSeconds, waitForCalibration);
     this.epoch++;
-    if (calibrateSeconds !== undefined) this.engine = { calibrateSeconds, smooth };
-    this.node.port.postMessage({ type: 'reset', epoch: this.epoch, calibrateSeconds, smooth });
+    if (calibrateSeconds !== undefined) this.engine = { calibrateSeconds, smooth, waitForCalibration };
+    this.node.port.postMessage({ type: 'reset', epoch: this.epoch, calibrateSeconds, smooth, waitForCalibration });
     return this.epoch;
   }
 
@@ -365,14 +384,19 @@ export class LipSyncNode {
  * `transport`: 'auto' (default) shares memory with the worklet where the page is cross-origin
  * isolated and posts batches of faces elsewhere; 'shared' insists on shared memory (a TypeError
  * where it is not available); 'message' always posts.
- * @param {{model: Uint8Array|ArrayBuffer|null, calibrateSeconds?: number, smooth?: boolean,
+ * `calibrateSeconds`: 0 (default) adapts continuously; 0.1 to 600 calibrates on that much audio,
+ * the face moving meanwhile, or with `waitForCalibration: true` the mouth closed until it is over
+ * (the paper's calibration). Bad values throw a RangeError or TypeError.
+ * @param {{model: Uint8Array|ArrayBuffer|null, calibrateSeconds?: number, waitForCalibration?: boolean, smooth?: boolean,
  *          grid?: 'fine'|'face', transport?: 'auto'|'shared'|'message',
  *          wasmModule?: WebAssembly.Module, testHooks?: boolean}} options
  * @returns {Promise<LipSyncNode>}
  */
 export async function createLipSync(audioContext, {
-  model, calibrateSeconds = 0, smooth = true, grid = 'fine', transport = 'auto', wasmModule, testHooks = false,
+  model, calibrateSeconds = 0, waitForCalibration = false, smooth = true, grid = 'fine', transport = 'auto', wasmModule,
+  testHooks = false,
 } = {}) {
+  checkCalibration('createLipSync', calibrateSeconds, waitForCalibration);
   if (!GRIDS.includes(grid)) throw new TypeError(`createLipSync: grid must be 'fine' or 'face', not ${JSON.stringify(grid)}`);
   if (!TRANSPORTS.includes(transport)) {
     throw new TypeError(`createLipSync: transport must be 'auto', 'shared' or 'message', not ${JSON.stringify(transport)}`);
@@ -385,7 +409,7 @@ export async function createLipSync(audioContext, {
   await audioContext.audioWorklet.addModule(new URL('./worklet/processor.js', import.meta.url));
   const bytes = await resolveModel(model);
   const spawn = (engine) => spawnProcessor(audioContext, { module, model: bytes, testHooks, grid, shared, ...engine });
-  const engine = { calibrateSeconds, smooth };
+  const engine = { calibrateSeconds, smooth, waitForCalibration };
   const lipSync = new LipSyncNode(audioContext, spawn, await spawn(engine), engine);
   /** Sets face.visemes, .blendshapes and .vrm (null without a model). */
   lipSync.avatar = bytes ? await createAvatarMapper(bytes, module) : null;

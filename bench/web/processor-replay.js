@@ -4,15 +4,21 @@
 // are phase-locked to the render callbacks); here the same code runs on the same recording while
 // the page draws its live face, and bench/drawn.mjs reads this thread's CPU time from the kernel
 // around each phase:
-// - 'paced': real-time pace, bursts of four quanta as an audio callback delivers them, its port
+// - 'shared': real-time pace, bursts of four quanta as an audio callback delivers them, faces
+//   and levels written to a shared ring (face-ring.js) as in a cross-origin isolated page;
+// - 'message': the same with the faces posted in batches (the page without COOP/COEP), its port
 //   handed to the page so every message crosses threads as in the worklet;
-// - 'silent': the same without posting (a port that drops messages): the messages' share;
-// - 'tight': the same quanta back to back, as the engine benchmarks run;
+// - 'silent': the message path with a port that drops messages: the posting's share;
+// - 'tight': the shared path's quanta back to back, as the engine benchmarks run;
 // - 'pacing': the real-time loop alone, without the processor (what the Worker's own timers cost).
 // performance.now() (5 us steps: the page is cross-origin isolated) also times every quantum.
+// The phases run in short blocks, taking turns, so that a change of the machine's load falls on
+// all of them alike; each phase's processor keeps its stream from block to block.
 //
-// In:  {cmd: 'init', module, model, samples, rate, port}, then {cmd: 'phase', name, seconds}
-// Out: {cmd: 'init'}, {cmd: 'phase', result: {name, quanta, frames, perFrameMs, wallSeconds}}
+// In:  {cmd: 'init', module, model, samples, rate, port, ring, ringStride}, then
+//      {cmd: 'block', name, seconds} as often as wanted, then {cmd: 'results'}
+// Out: {cmd: 'init'}, {cmd: 'block', result: {name, quanta}},
+//      {cmd: 'results', result: {[name]: {name, quanta, frames, perFrameMs, wallSeconds}}}
 
 const QUANTUM = 128;
 const BURST = 4;
@@ -34,34 +40,51 @@ function summary(values) {
   return { mean: v.reduce((a, b) => a + b, 0) / v.length, p50: at(0.5), p99: at(0.99), max: v[v.length - 1], n: v.length };
 }
 
-/** Feeds `seconds` of the recording (looped) to a new processor. */
-async function phase(name, seconds) {
-  const { module, model, samples, rate, port } = job;
-  globalThis.currentFrame = 0;
-  globalThis.currentTime = 0;
+/** One phase's processor and its stream, kept across its blocks. */
+const streams = new Map();
+
+function streamFor(name) {
+  if (streams.has(name)) return streams.get(name);
+  const { module, model, port, ring, ringStride } = job;
   globalThis.replayPort = name === 'silent' ? { postMessage() {}, onmessage: null } : port;
-  const processor = new Processor({ processorOptions: { module, model, calibrateSeconds: 3, smooth: true } });
+  const shared = name === 'shared' || name === 'tight';
+  const stream = {
+    processor: new Processor({
+      processorOptions: { module, model, calibrateSeconds: 3, smooth: true, ring: shared ? ring : null, ringStride },
+    }),
+    quantum: 0,
+    perFrame: [],
+    frameMs: 0,
+    frameSamples: 0,
+    wallSeconds: 0,
+  };
+  streams.set(name, stream);
+  return stream;
+}
+
+/** Feeds the next `seconds` of the recording (looped) to phase `name`'s processor. */
+async function block(name, seconds) {
+  const { samples, rate } = job;
+  const stream = streamFor(name);
   const input = [[new Float32Array(QUANTUM)]];
   const output = [[new Float32Array(QUANTUM)]];
-  const perFrame = [];
   const perFrameSamples = 0.04 * rate;
-  let frameMs = 0;
-  let frameSamples = 0;
   const total = Math.floor((seconds * rate) / QUANTUM);
   const started = performance.now();
   for (let q = 0; q < total; q++) {
-    const offset = (q * QUANTUM) % (samples.length - QUANTUM);
+    const offset = (stream.quantum * QUANTUM) % (samples.length - QUANTUM);
     input[0][0].set(samples.subarray(offset, offset + QUANTUM));
-    const t0 = performance.now();
-    if (name !== 'pacing') processor.process(input, output);
-    frameMs += performance.now() - t0;
-    globalThis.currentFrame += QUANTUM;
+    globalThis.currentFrame = stream.quantum * QUANTUM;
     globalThis.currentTime = globalThis.currentFrame / rate;
-    frameSamples += QUANTUM;
-    if (frameSamples >= perFrameSamples) {
-      perFrame.push(frameMs);
-      frameMs = 0;
-      frameSamples -= perFrameSamples;
+    const t0 = performance.now();
+    if (name !== 'pacing') stream.processor.process(input, output);
+    stream.frameMs += performance.now() - t0;
+    stream.quantum++;
+    stream.frameSamples += QUANTUM;
+    if (stream.frameSamples >= perFrameSamples) {
+      stream.perFrame.push(stream.frameMs);
+      stream.frameMs = 0;
+      stream.frameSamples -= perFrameSamples;
     }
     if (name !== 'tight' && q % BURST === BURST - 1) {
       // Wait until the audio clock is due, as a real-time callback would.
@@ -70,7 +93,17 @@ async function phase(name, seconds) {
       if (wait > 0) await new Promise((resolve) => setTimeout(resolve, wait));
     }
   }
-  return { name, quanta: total, frames: perFrame.length, perFrameMs: summary(perFrame), wallSeconds: (performance.now() - started) / 1000 };
+  stream.wallSeconds += (performance.now() - started) / 1000;
+  return { name, quanta: total };
+}
+
+/** Every phase's per-40 ms times over all its blocks. */
+function results() {
+  const out = {};
+  for (const [name, stream] of streams) {
+    out[name] = { name, quanta: stream.quantum, frames: stream.perFrame.length, perFrameMs: summary(stream.perFrame), wallSeconds: stream.wallSeconds };
+  }
+  return out;
 }
 
 self.onmessage = async ({ data }) => {
@@ -81,8 +114,10 @@ self.onmessage = async ({ data }) => {
       globalThis.replayPort = data.port;
       if (!Processor) await import('/worklet/processor.js');
       self.postMessage({ cmd: 'init' });
-    } else if (data.cmd === 'phase') {
-      self.postMessage({ cmd: 'phase', result: await phase(data.name, data.seconds) });
+    } else if (data.cmd === 'block') {
+      self.postMessage({ cmd: 'block', result: await block(data.name, data.seconds) });
+    } else if (data.cmd === 'results') {
+      self.postMessage({ cmd: 'results', result: results() });
     }
   } catch (err) {
     self.postMessage({ cmd: data.cmd, error: `${err?.message ?? err}\n${err?.stack ?? ''}` });

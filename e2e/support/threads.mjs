@@ -3,9 +3,11 @@
 // AudioWorklet's Date.now() cannot and that does not count time spent waiting for a core.
 import { readdirSync, readFileSync } from 'node:fs';
 
-/** The page's audio thread: Chromium runs an AudioWorklet on its "AudioWorkerThread" (thread
- * names are cut to 15 characters). */
-export const AUDIO_THREAD = /^AudioWorkerThre/;
+/** The page's audio thread: Chromium runs an AudioWorklet on the renderer's "Realtime
+ * AudioWorklet thread" (thread names are cut to 15 characters). The audio service's
+ * "AudioWorkerThread", in another process, is not it: its time does not change with the page's
+ * processor. */
+export const AUDIO_THREAD = /^Realtime AudioW/;
 
 /** Processes whose command line contains `marker`. */
 export function processesWith(marker) {

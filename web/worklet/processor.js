@@ -65,6 +65,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.meter = null;
     this.synth = null;
     this.view = null;
+    this.viewsOf = null;
     this.synthView = null;
     this.nextFrame = 0;
     this.batch = new Float32Array(LEVELS_PER_MESSAGE);
@@ -138,7 +139,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         // A bad model leaves the meter running; the page hears about it once.
         try {
           this.modelBytes = opts.model;
-          this.configure(opts.calibrateSeconds ?? 0, opts.smooth ?? true);
+          this.configure(opts.calibrateSeconds ?? 0, opts.smooth ?? true, opts.waitForCalibration ?? false);
         } catch (err) {
           this.modelBytes = null;
           this.synth = null;
@@ -155,31 +156,35 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   }
 
   /** (Re)creates the live engine; allocation happens here, never in process(). */
-  configure(calibrateSeconds, smooth) {
+  configure(calibrateSeconds, smooth, waitForCalibration) {
     if (this.synth) this.synth.free();
     this.synth = null;
-    this.synth = new LiveSynth(this.modelBytes, Math.round(sampleRate), calibrateSeconds, smooth);
+    this.synth = new LiveSynth(this.modelBytes, Math.round(sampleRate), calibrateSeconds, smooth, waitForCalibration);
+    // An engine built before the waiting calibration would ignore the switch: say so instead.
+    if (waitForCalibration && this.synth.waits_for_calibration?.() !== true) {
+      this.synth.free();
+      this.synth = null;
+      throw new Error('this engine build cannot wait for the calibration (waitForCalibration): rebuild the wasm');
+    }
     this.synthPtr = this.synth.input_ptr();
     this.synthCapacity = this.synth.input_capacity();
-    this.synthView = null;
-    this.facesView = null;
+    this.viewsOf = null;
     this.refreshView();
   }
 
-  /** Memory growth detaches old views; re-create them only when that happened. */
+  /** Memory growth detaches old views; re-create them only when that happened (one read of
+   * the memory's buffer per call: the getter is a call into the engine's runtime). */
   refreshView() {
-    if (this.view === null || this.view.buffer !== this.memory.buffer) {
-      this.view = new Float32Array(this.memory.buffer, this.inputPtr, this.capacity);
-    }
-    if (this.synth && (this.synthView === null || this.synthView.buffer !== this.memory.buffer)) {
-      this.synthView = new Float32Array(this.memory.buffer, this.synthPtr, this.synthCapacity);
-    }
-    if (this.synth && (this.facesView === null || this.facesView.buffer !== this.memory.buffer)) {
-      // The face buffer never moves (it is allocated once at its full size), so one view of all
-      // of wasm memory from its address on serves every call.
-      const ptr = this.synth.faces_ptr();
-      this.facesView = new Float32Array(this.memory.buffer, ptr, (this.memory.buffer.byteLength - ptr) >> 2);
-    }
+    const buffer = this.memory.buffer;
+    if (buffer === this.viewsOf) return;
+    this.viewsOf = buffer;
+    this.view = new Float32Array(buffer, this.inputPtr, this.capacity);
+    if (!this.synth) return;
+    this.synthView = new Float32Array(buffer, this.synthPtr, this.synthCapacity);
+    // The face buffer never moves (it is allocated once at its full size), so one view of all
+    // of wasm memory from its address on serves every call.
+    const ptr = this.synth.faces_ptr();
+    this.facesView = new Float32Array(buffer, ptr, (buffer.byteLength - ptr) >> 2);
   }
 
   onMessage(data) {
@@ -197,7 +202,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
           this.faceBatch.count = 0;
         }
         if (this.modelBytes && data.calibrateSeconds !== undefined) {
-          this.configure(data.calibrateSeconds, data.smooth ?? true);
+          this.configure(data.calibrateSeconds, data.smooth ?? true, data.waitForCalibration ?? false);
         } else if (this.synth) {
           this.synth.reset();
         }
