@@ -134,7 +134,6 @@ function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), r
     const cpuEnd = audioThreads.map(threadCpuNs);
     // The replay shares the cores: the comparison waits for it.
     const replayResult = await replayed;
-    const processorAB = ab ? await connectedVsIdle(page, audioThreads) : null;
     const end = await page.evaluate(() => ({
       levels: window.lipsync.levels(),
       dropped: window.lipsync.track.dropped,
@@ -146,6 +145,8 @@ function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), r
       audioLatency: window.lipsync.audioLatency(),
       frames: window.lipsync.frames,
     }));
+    // Last: the comparison disconnects the microphone, which would leave gaps in the levels.
+    const processorAB = ab ? await connectedVsIdle(page, audioThreads) : null;
     const streamSeconds = audio - startAudio;
     return { drawn, faces, stats, threads: threadCosts(audioThreads, cpuStart, cpuEnd, streamSeconds), streamSeconds, replayed: replayResult, processorAB, ...end };
   });
@@ -161,7 +162,8 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 /**
  * Our processor's share of the real audio thread: the microphone connected to the worklet
- * (meter, engine, faces out) and disconnected (process() finds no input and returns) in turns of
+ * (meter, engine, faces out) and disconnected (process() finds no input and returns; the
+ * microphone still feeds a muted sink, so capture and resampling go on) in turns of
  * AB_SECONDS, the thread's CPU time read from the kernel every WINDOW_MS; the page draws
  * throughout. Means are CPU ms per 40 ms of wall time (the audio clock runs in real time); the
  * windows give the whole thread's 99th percentile per 40 ms, which bounds our processor's.

@@ -82,14 +82,19 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
     await startMicrophone(page, '?calibrate-wait=1.5');
     const run = await record(page, 4);
     const { onset, end, during } = firstWord(run);
+    // The paper's calibration: one closed shape, `source` silence, until the period is over.
+    const waiting = run.faces.filter((f) => f.streamTime < 1.4);
+    const held = waiting[0].lipHeight;
     const widestDuring = Math.max(...during.map((d) => d.lipHeight));
     const after = run.drawn.filter((d) => d.streamTime > 1.6);
     const widestAfter = Math.max(...after.map((d) => d.lipHeight));
-    console.log(`waiting: word ${onset.toFixed(2)}-${end.toFixed(2)} s, widest drawn in it ${widestDuring.toFixed(3)}, after the calibration ${widestAfter.toFixed(3)} (closed ${run.closed.toFixed(3)})`);
-    // The paper's calibration: one closed shape until the period is over, then the face moves.
-    expect(widestDuring).toBeLessThan(run.closed + 0.02);
-    expect(widestAfter).toBeGreaterThan(run.closed + OPEN_BY);
-    expect(run.faces.filter((f) => f.streamTime < onset + 0.5).every((f) => f.source === 'silence')).toBe(true);
+    console.log(`waiting: word ${onset.toFixed(2)}-${end.toFixed(2)} s, held lip height ${held.toFixed(4)} (the model's closed mouth ${run.closed.toFixed(4)}), widest drawn in the word ${widestDuring.toFixed(4)}, after the calibration ${widestAfter.toFixed(3)}`);
+    expect(waiting.length).toBeGreaterThan(100);
+    expect(waiting.every((f) => f.source === 'silence' && f.lipHeight === held)).toBe(true);
+    expect(held).toBeLessThan(run.closed + 0.05);
+    expect(widestDuring).toBeLessThan(held + 1e-3);
+    // Then the face follows the speech.
+    expect(widestAfter).toBeGreaterThan(held + OPEN_BY);
     expect(run.texts.some((t) => /the mouth stays closed until it is done/.test(t))).toBe(true);
     expect(run.texts).toContain('Calibrated.');
     expect(run.errors).toEqual([]);

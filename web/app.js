@@ -163,9 +163,16 @@ const debug = {
   /** The AudioContext's base and output latency (s), null before it exists. */
   audioLatency: () => (context ? { base: context.baseLatency, output: context.outputLatency ?? null } : null),
   /** Connects (true) or disconnects (false) the microphone from the worklet, which then idles:
-   * the bench compares the audio thread's CPU time with and without our processor's work. */
+   * the bench compares the audio thread's CPU time with and without our processor's work. From
+   * the first call on the microphone also feeds a muted sink, so that the browser captures and
+   * resamples it in both states and the difference is the worklet's alone. */
   connectMicrophone(on) {
     if (!mic || !lipSync) return false;
+    if (!mic.mutedSink) {
+      mic.mutedSink = new GainNode(context, { gain: 0 });
+      mic.mutedSink.connect(context.destination);
+      mic.source.connect(mic.mutedSink);
+    }
     if (on === (mic.toWorklet !== false)) return true;
     if (on) mic.source.connect(lipSync.input);
     else mic.source.disconnect(lipSync.input);
@@ -402,6 +409,7 @@ async function toggleMic() {
 function stopMic() {
   if (!mic) return;
   mic.source.disconnect();
+  mic.mutedSink?.disconnect();
   mic.stream.getTracks().forEach((t) => t.stop());
   mic = null;
   el.mic.setAttribute('aria-pressed', 'false');

@@ -55,14 +55,18 @@ export function createFaceRing(stride) {
   return new SharedArrayBuffer(layout(stride).bytes);
 }
 
-/** The processor's side: publishes faces and levels; allocates nothing per call. */
-export class FaceRingWriter {
+/** Either side of a ring: its views and how far it has come (faces, levels). */
+class RingEnd {
   constructor(buffer, stride) {
     this.stride = stride;
     this.v = views(buffer, stride);
     this.faceCount = Atomics.load(this.v.counters, FACES_WRITTEN);
     this.levelCount = Atomics.load(this.v.counters, LEVELS_WRITTEN);
   }
+}
+
+/** The processor's side: publishes faces and levels; allocates nothing per call. */
+export class FaceRingWriter extends RingEnd {
 
   /** Publishes the record at `source[offset .. offset + stride]`. */
   writeFace(source, offset, epoch, contextTime, streamTime, calibration) {
@@ -91,12 +95,9 @@ export class FaceRingWriter {
 }
 
 /** The page's side: takes what was published since the last call. */
-export class FaceRingReader {
+export class FaceRingReader extends RingEnd {
   constructor(buffer, stride) {
-    this.stride = stride;
-    this.v = views(buffer, stride);
-    this.faceCount = Atomics.load(this.v.counters, FACES_WRITTEN);
-    this.levelCount = Atomics.load(this.v.counters, LEVELS_WRITTEN);
+    super(buffer, stride);
     this.record = new Float32Array(stride);
     this.levelRun = new Float32Array(RING_LEVELS);
     /** Faces and levels overwritten before they were read (the page fell 2.56 s behind). */
