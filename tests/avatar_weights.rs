@@ -7,6 +7,8 @@
 
 #[path = "common/avatar_case.rs"]
 mod avatar_case;
+#[path = "common/blessed_fixture.rs"]
+mod blessed_fixture;
 
 use lipsync_hmm::audio::decode::decode_file;
 use lipsync_hmm::decoding::{synthesize, DecodeSettings, Source};
@@ -169,19 +171,11 @@ fn weights_follow_a_synthesised_speech_track() {
 
 #[test]
 fn native_weights_equal_the_fixture_bit_for_bit() {
-    let values = avatar_case::avatar_values();
-    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    if std::env::var_os("LIPSYNC_BLESS").is_some() {
-        std::fs::write(FIXTURE, &bytes).expect("write fixture");
-    }
-    let stored = std::fs::read(FIXTURE).expect("fixture present (LIPSYNC_BLESS=1 writes it)");
-    assert_eq!(
-        stored.len(),
-        bytes.len(),
-        "fixture length: the default model changed? re-bless"
+    blessed_fixture::assert_equals_blessed_fixture(
+        FIXTURE,
+        &avatar_case::avatar_values(),
+        "avatar weights",
     );
-    let first_diff = stored.iter().zip(&bytes).position(|(a, b)| a != b);
-    assert_eq!(first_diff, None, "weights differ at byte {first_diff:?}");
 }
 
 fn synth(format: &str, out: &Path) {

@@ -238,11 +238,7 @@ mod tests {
         assert_eq!(warp_formants(&x, 16_000, 1.0), x);
         // A warp that only rounds: envelope gains of exactly 1 reconstruct the signal.
         let y = warp_formants(&x, 16_000, 1.0 + 1e-12);
-        let worst = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f32::max);
+        let worst = crate::audio::transform::test_signals::max_abs_difference(&x, &y);
         assert!(worst < 1e-4, "{worst}");
     }
 

@@ -21,6 +21,8 @@ mod noise;
 mod resample;
 mod room;
 mod stretch;
+#[cfg(test)]
+mod test_signals;
 
 pub use filter::{band_limit, telephone_band, Biquad};
 pub use formant::warp_formants;

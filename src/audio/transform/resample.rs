@@ -43,20 +43,9 @@ fn kernel(d: f64, cutoff: f64, half_width: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn tone(freq: f64, rate: f64, len: usize) -> Vec<f32> {
-        (0..len)
-            .map(|i| (2.0 * PI * freq * i as f64 / rate).sin() as f32)
-            .collect()
-    }
-
-    /// Frequency from the mean spacing of upward zero crossings.
-    fn frequency(x: &[f32], rate: f64) -> f64 {
-        let ups: Vec<usize> = (1..x.len())
-            .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
-            .collect();
-        rate * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]) as f64
-    }
+    use crate::audio::transform::test_signals::{
+        max_abs_difference, tone, zero_crossing_frequency,
+    };
 
     #[test]
     fn speeding_up_raises_the_frequency_and_shortens_the_signal() {
@@ -64,7 +53,7 @@ mod tests {
         for factor in [0.8, 1.0, 1.18] {
             let y = change_speed(&x, factor);
             assert_eq!(y.len(), (16_000.0 / factor).round() as usize);
-            let f = frequency(&y[200..y.len() - 200], 16_000.0);
+            let f = zero_crossing_frequency(&y[200..y.len() - 200], 16_000.0);
             assert!((f / 440.0 - factor).abs() < 0.002, "{factor}: {f}");
         }
     }
@@ -73,11 +62,7 @@ mod tests {
     fn factor_one_reproduces_the_input() {
         let x = tone(1000.0, 16_000.0, 4000);
         let y = change_speed(&x, 1.0);
-        let worst = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f32::max);
+        let worst = max_abs_difference(&x, &y);
         assert!(worst < 1e-5, "{worst}");
     }
 

@@ -73,14 +73,8 @@ pub fn change_tempo(samples: &[f32], sample_rate: u32, factor: f64) -> Vec<f32> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::audio::transform::test_signals::zero_crossing_frequency;
     use std::f64::consts::PI;
-
-    fn frequency(x: &[f32], rate: f64) -> f64 {
-        let ups: Vec<usize> = (1..x.len())
-            .filter(|&i| x[i - 1] < 0.0 && x[i] >= 0.0)
-            .collect();
-        rate * (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]) as f64
-    }
 
     #[test]
     fn tempo_changes_the_length_and_keeps_the_pitch() {
@@ -90,7 +84,7 @@ mod tests {
         for factor in [0.85, 1.15] {
             let y = change_tempo(&x, 16_000, factor);
             assert_eq!(y.len(), (32_000.0 / factor).round() as usize);
-            let f = frequency(&y[400..y.len() - 400], 16_000.0);
+            let f = zero_crossing_frequency(&y[400..y.len() - 400], 16_000.0);
             assert!((f - 150.0).abs() < 1.0, "{factor}: {f}");
             // No dips where frames join: the envelope stays flat.
             let rms: Vec<f32> = y[400..y.len() - 400]
