@@ -135,7 +135,7 @@ test('the shared ring: in order, the oldest lost and counted when the page falls
     const out = {};
     for (let n = 0; n < 10; n++) write(n);
     out.inOrder = take().faces;
-    // The page falls 300 faces behind: the newest RING_FACES remain, the rest are counted.
+    // The page falls 300 faces behind: the newest remain, the rest are counted.
     for (let n = 10; n < 310; n++) write(n);
     const behind = take().faces;
     out.behind = { count: behind.length, first: behind[0].first, last: behind.at(-1).first, missed: reader.missed, capacity: RING_FACES };
@@ -157,7 +157,9 @@ test('the shared ring: in order, the oldest lost and counted when the page falls
   expect(got.inOrder.map((f) => f.first)).toEqual([0, 1, 2, 3, 4, 5, 6, 7, 8, 9]);
   expect(got.inOrder.every((f) => f.first === f.last && f.epoch === 1)).toBe(true);
   expect(got.inOrder[3].streamTime).toBeCloseTo(0.53, 9);
-  expect(got.behind).toEqual({ count: got.behind.capacity, first: 310 - got.behind.capacity, last: 309, missed: 310 - 10 - got.behind.capacity, capacity: got.behind.capacity });
+  // The slot of the next face may be being written: one fewer than the ring's slots is readable.
+  const readable = got.behind.capacity - 1;
+  expect(got.behind).toEqual({ count: readable, first: 310 - readable, last: 309, missed: 310 - 10 - readable, capacity: got.behind.capacity });
   // The first face was read before the lap; the other nine slots now hold the newer faces.
   expect(got.lapped.values).toEqual([310]);
   expect(got.lapped.missed).toBe(got.behind.missed + 9);
@@ -165,4 +167,17 @@ test('the shared ring: in order, the oldest lost and counted when the page falls
     { epoch: 1, first: 40, values: [0, expect.closeTo(0.1, 6), expect.closeTo(0.2, 6)] },
     { epoch: 2, first: 0, values: [0.5, 0.5] },
   ]);
+});
+
+test('?transport= on the demo page: message where it could share, shared where it cannot is named', async ({ page }) => {
+  await page.goto('/?transport=message');
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  expect(await page.evaluate(() => [window.crossOriginIsolated, window.lipsync.transport])).toEqual([true, 'message']);
+  await page.goto(`${plain.url}/?transport=shared`);
+  await expect(page.locator('#status')).toContainText('URL parameter transport=shared ignored: this page is not cross-origin isolated', { timeout: 20_000 });
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening/);
+  expect(await page.evaluate(() => window.lipsync.transport)).toBe('message');
 });

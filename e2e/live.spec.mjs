@@ -80,6 +80,9 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
   test('waiting calibration (?calibrate-wait=1.5): the mouth stays closed through the first word, then follows', async ({ page }) => {
     const problems = watchConsole(page);
     await startMicrophone(page, '?calibrate-wait=1.5');
+    // An engine without the waiting calibration refuses the switch with a message, not silently.
+    await expect.poll(() => page.evaluate(() => window.lipsync.liveFaces.length + window.lipsync.errors.length), { timeout: 10_000 }).toBeGreaterThan(0);
+    expect(await page.evaluate(() => window.lipsync.errors), 'the engine must take waitForCalibration').toEqual([]);
     const run = await record(page, 4);
     const { onset, end, during } = firstWord(run);
     // The paper's calibration: one closed shape, `source` silence, until the period is over.
@@ -115,6 +118,16 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
       expect(gaps).toEqual([]);
       expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
       expect(widest).toBeGreaterThan(run.closed + OPEN_BY);
+      // Closed where the microphone is quiet: frames with 150 ms of levels below -50 dBFS around them.
+      const quiet = run.drawn.filter((d) => {
+        const k = Math.round(d.streamTime * 100);
+        const around = run.levels.slice(Math.max(0, k - 15), k + 1);
+        return around.length === 16 && around.every((rms) => rms === 0 || 20 * Math.log10(rms) < -50);
+      });
+      const widestQuiet = Math.max(...quiet.map((d) => d.lipHeight));
+      console.log(`${label}: ${quiet.length} drawn frames in quiet stretches, widest ${widestQuiet.toFixed(3)}`);
+      expect(quiet.length).toBeGreaterThan(10);
+      expect(widestQuiet).toBeLessThan(run.closed + 0.03);
       expect(run.errors).toEqual([]);
       return run;
     };

@@ -24,7 +24,7 @@ const GRIDS = ['fine', 'face'];
 /** Values of the `transport` option of createLipSync. */
 const TRANSPORTS = ['auto', 'shared', 'message'];
 /** With the shared ring, how often (ms) faces are also read when no animation frame comes (a
- * hidden tab): the ring holds 2.56 s, more than a throttled tab's 1 s timers. */
+ * hidden tab): the ring holds 2.55 s, more than a throttled tab's 1 s timers. */
 const POLL_MS = 100;
 
 /** The shortest and longest calibration the engine takes, in seconds (0 adapts instead). */

@@ -4,16 +4,17 @@
 //
 // Two rings, faces and levels. Each slot carries its reset epoch and its times as Float64. The
 // writer fills slot n % capacity, then publishes n + 1 with Atomics.store; the reader copies slot
-// n and keeps it only if the writer has not started on slot n + capacity by the time the copy is
+// n and keeps it only if the writer has not started on entry n + capacity by the time the copy is
 // done (a seqlock without per-slot counters: the writer never blocks, a reader that falls a whole
 // ring behind loses the oldest entries and counts them as missed).
 //
 // Only usable where SharedArrayBuffer exists: a cross-origin isolated page (COOP same-origin and
 // COEP require-corp). Elsewhere the processor posts batches of faces instead (processor.js).
 
-/** Faces kept: 2.56 s of the 10 ms grid, more than a throttled background tab's 1 s timers. */
+/** Face slots: 2.55 s of the 10 ms grid readable (one slot may be being written), more than a
+ * throttled background tab's 1 s timers. */
 export const RING_FACES = 256;
-/** 10 ms levels kept (2.56 s). */
+/** 10 ms level slots (2.55 s readable). */
 export const RING_LEVELS = 256;
 /** Float64 numbers per face slot: epoch, contextTime, streamTime, calibration. */
 const FACE_META = 4;
@@ -100,7 +101,7 @@ export class FaceRingReader extends RingEnd {
     super(buffer, stride);
     this.record = new Float32Array(stride);
     this.levelRun = new Float32Array(RING_LEVELS);
-    /** Faces and levels overwritten before they were read (the page fell 2.56 s behind). */
+    /** Faces and levels overwritten before they were read (the page fell 2.55 s behind). */
     this.missed = 0;
   }
 
@@ -112,10 +113,7 @@ export class FaceRingReader extends RingEnd {
   drain(onFace, onLevels) {
     const { counters, faces, faceMeta } = this.v;
     const written = Atomics.load(counters, FACES_WRITTEN);
-    if (written - this.faceCount > RING_FACES) {
-      this.missed += written - RING_FACES - this.faceCount;
-      this.faceCount = written - RING_FACES;
-    }
+    this.faceCount = this.skipLost(this.faceCount, written, RING_FACES);
     for (; this.faceCount < written; this.faceCount++) {
       const slot = this.faceCount % RING_FACES;
       const base = slot * this.stride;
@@ -134,13 +132,22 @@ export class FaceRingReader extends RingEnd {
     this.drainLevels(onLevels);
   }
 
+  /**
+   * Where to read from, at `next`, with `written` published in a ring of `capacity`: the writer
+   * may be filling the slot of entry `written` (that of `written - capacity`), so the oldest
+   * entry still intact is `written - capacity + 1`; what lies before it is counted as missed.
+   */
+  skipLost(next, written, capacity) {
+    const oldest = written - capacity + 1;
+    if (next >= oldest) return next;
+    this.missed += oldest - next;
+    return oldest;
+  }
+
   drainLevels(onLevels) {
     const { counters, levels, levelMeta } = this.v;
     const written = Atomics.load(counters, LEVELS_WRITTEN);
-    if (written - this.levelCount > RING_LEVELS) {
-      this.missed += written - RING_LEVELS - this.levelCount;
-      this.levelCount = written - RING_LEVELS;
-    }
+    this.levelCount = this.skipLost(this.levelCount, written, RING_LEVELS);
     let run = 0;
     let runEpoch = NaN;
     let runFirst = 0;

@@ -178,6 +178,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     const buffer = this.memory.buffer;
     if (buffer === this.viewsOf) return;
     this.viewsOf = buffer;
+    this.memoryF32 = new Float32Array(buffer);
     this.view = new Float32Array(buffer, this.inputPtr, this.capacity);
     if (!this.synth) return;
     this.synthView = new Float32Array(buffer, this.synthPtr, this.synthCapacity);
@@ -256,8 +257,10 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.refreshView();
     this.view.set(block);
     const completed = this.meter.process(length);
+    // The levels in bulk from wasm memory: a call per level would box each one as a number.
+    const levelsAt = completed > 0 ? this.meter.levels_ptr() >> 2 : 0;
     for (let i = 0; i < completed; i++) {
-      const level = this.meter.level(i);
+      const level = this.memoryF32[levelsAt + i];
       if (this.ring) {
         this.ring.writeLevel(level, this.epoch, this.nextFrame++);
         continue;
@@ -347,11 +350,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       t.sorted[i] = t.costs[i];
       sum += t.costs[i];
     }
-    const window = t.sorted.subarray(0, n);
-    window.sort();
+    // The unused tail sorts last; sorting the whole array in place makes no view object.
+    t.sorted.fill(Infinity, n);
+    t.sorted.sort();
     const m = this.statsMessage;
     m.meanMs = sum / n;
-    m.p99Ms = window[Math.min(n - 1, Math.ceil(0.99 * n) - 1)];
+    m.p99Ms = t.sorted[Math.min(n - 1, Math.ceil(0.99 * n) - 1)];
     m.frames = n;
     // Means per 40 ms over the whole session: the 1 ms clock's steps average out over it.
     m.sessionMs = t.totalMs / t.totalFrames;
