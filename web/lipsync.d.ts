@@ -143,8 +143,8 @@ export interface ResetOptions {
 /** Live lip sync in an AudioWorklet. */
 export class LipSyncNode {
   private constructor();
-  /** The node to connect sources to. */
-  readonly input: AudioWorkletNode;
+  /** The node to connect sources to (a GainNode that outlives a replaced worklet node). */
+  readonly input: GainNode;
   /** Whether a model runs (false: level meter only). */
   readonly hasModel: boolean;
   /** 'shared': faces come through shared memory; 'message': posted in batches. */
