@@ -102,6 +102,7 @@ test('the transport option: a bad value and shared memory where there is none ar
     const out = { shared: await attempt({ transport: 'shared' }), bogus: await attempt({ transport: 'fast' }) };
     const fallback = await createLipSync(context, { model: null, transport: 'auto' });
     out.auto = fallback.transport;
+    fallback.close();
     await context.close();
     return out;
   });
@@ -152,6 +153,16 @@ test('the shared ring: in order, the oldest lost and counted when the page falls
     for (let k = 0; k < 2; k++) writer.writeLevel(0.5, 2, k);
     out.levels = take().runs;
     out.levelCapacity = RING_LEVELS;
+    // A live node on the shared ring stops reading it when closed.
+    const { createLipSync } = await import('/lipsync.js');
+    const context = new AudioContext();
+    const node = await createLipSync(context, { model: null, transport: 'shared' });
+    let levelsAfterClose = 0;
+    node.close();
+    node.onlevels = () => { levelsAfterClose++; };
+    await new Promise((resolve) => setTimeout(resolve, 300));
+    out.closed = { reading: node.pollTimer !== null || node.frameRequest !== null, levelsAfterClose };
+    await context.close();
     return out;
   });
   expect(got.inOrder.map((f) => f.first)).toEqual([0, 1, 2, 3, 4, 5, 6, 7, 8, 9]);
@@ -163,6 +174,7 @@ test('the shared ring: in order, the oldest lost and counted when the page falls
   // The first face was read before the lap; the other nine slots now hold the newer faces.
   expect(got.lapped.values).toEqual([310]);
   expect(got.lapped.missed).toBe(got.behind.missed + 9);
+  expect(got.closed).toEqual({ reading: false, levelsAfterClose: 0 });
   expect(got.levels).toEqual([
     { epoch: 1, first: 40, values: [0, expect.closeTo(0.1, 6), expect.closeTo(0.2, 6)] },
     { epoch: 2, first: 0, values: [0.5, 0.5] },

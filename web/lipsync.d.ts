@@ -169,6 +169,8 @@ export class LipSyncNode {
    * callback to draw the newest face in that frame. Does nothing with the 'message' transport.
    */
   poll(): void;
+  /** Disconnects the worklet and stops reading it; the node cannot be used afterwards. */
+  close(): void;
 }
 
 /** Whether this page can share memory with its AudioWorklet (it is cross-origin isolated). */

@@ -223,6 +223,20 @@ export class LipSyncNode {
     if (this.reader) this.startPolling();
   }
 
+  /**
+   * Disconnects the worklet and stops reading it (the shared ring's animation-frame loop and
+   * timer); closing the AudioContext does the same. The node cannot be used afterwards.
+   */
+  close() {
+    this.stopPolling();
+    this.reader = null;
+    this.failed = true;
+    this.node.port.onmessage = null;
+    this.node.onprocessorerror = null;
+    this.inputNode.disconnect();
+    this.node.disconnect();
+  }
+
   /** 'shared' (faces come through shared memory) or 'message' (posted in batches). */
   get transport() {
     return this.reader ? 'shared' : 'message';
