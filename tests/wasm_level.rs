@@ -47,7 +47,7 @@ fn run_through_adapter(signal: &[f32], rate: u32) -> (Vec<f32>, u32, u32) {
     let before = memory_bytes();
     for quantum in signal.chunks(QUANTUM) {
         write_through_memory_view(&mut meter, quantum);
-        let n = meter.process(quantum.len()).unwrap();
+        let n = meter.process(quantum.len());
         for i in 0..n {
             levels.push(meter.level(i).unwrap());
         }
@@ -101,9 +101,9 @@ fn cd_rate_frames_hold_441_samples() {
 }
 
 #[wasm_bindgen_test]
-fn oversized_block_and_low_rate_are_errors_not_panics() {
+fn an_oversized_block_is_clamped_and_a_low_rate_is_an_error_not_a_panic() {
     let mut meter = LevelMeter::new(48_000).unwrap();
-    assert!(meter.process(LEVEL_INPUT_CAPACITY + 1).is_err());
-    assert_eq!(meter.level_count(), 0);
+    meter.process(LEVEL_INPUT_CAPACITY + 1);
+    assert_eq!(meter.dropped(), 1);
     assert!(LevelMeter::new(10).is_err());
 }

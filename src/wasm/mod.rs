@@ -38,6 +38,7 @@ pub struct LevelMeter {
     meter: RmsMeter,
     input: Vec<f32>,
     levels: Vec<f32>,
+    dropped: u32,
     panic_armed: bool,
 }
 
@@ -62,13 +63,23 @@ impl LevelMeter {
     }
 
     /// Consumes the first `len` samples of the input buffer; returns how many new 10 ms levels
-    /// they completed (read them with [`level`](Self::level)).
-    pub fn process(&mut self, len: usize) -> Result<usize, JsError> {
-        self.process_block(len).map_err(|capacity| {
-            JsError::new(&format!(
-                "LevelMeter.process: {len} samples exceed the input buffer of {capacity}"
-            ))
-        })
+    /// they completed (read them with [`level`](Self::level)). A `len` beyond the buffer is
+    /// clamped and counted in [`dropped`](Self::dropped): the audio thread never sees an
+    /// exception, and a plain number costs no allocation per call (a `Result` would come back
+    /// to JavaScript as a fresh array).
+    pub fn process(&mut self, len: usize) -> usize {
+        let len = if len > self.input.len() {
+            self.dropped = self.dropped.saturating_add(1);
+            self.input.len()
+        } else {
+            len
+        };
+        self.process_block(len)
+    }
+
+    /// Calls whose `len` exceeded the input buffer (and were clamped) since the start.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
     }
 
     /// The `i`-th level completed by the last [`process`](Self::process) call, as linear RMS
@@ -119,23 +130,21 @@ impl LevelMeter {
             meter,
             input: vec![0.0; LEVEL_INPUT_CAPACITY],
             levels,
+            dropped: 0,
             panic_armed: false,
         }
     }
 
-    /// The allocation-free core of [`process`](Self::process); `Err` carries the capacity.
-    fn process_block(&mut self, len: usize) -> Result<usize, usize> {
+    /// The allocation-free core of [`process`](Self::process), on a `len` within the buffer.
+    fn process_block(&mut self, len: usize) -> usize {
         if std::mem::take(&mut self.panic_armed) {
             panic!("LevelMeter.process: panic requested by the test hook");
         }
-        let Some(block) = self.input.get(..len) else {
-            return Err(self.input.len());
-        };
         self.levels.clear();
         let levels = &mut self.levels;
         // `levels` was sized for the largest block, so these pushes never reallocate.
-        self.meter.push(block, |rms| levels.push(rms));
-        Ok(self.levels.len())
+        self.meter.push(&self.input[..len], |rms| levels.push(rms));
+        self.levels.len()
     }
 }
 
@@ -150,7 +159,7 @@ mod tests {
         let mut total = 0;
         for _ in 0..375 {
             meter.input[..128].fill(0.5);
-            total += meter.process_block(128).unwrap();
+            total += meter.process(128);
             for i in 0..meter.level_count() {
                 assert!((meter.level(i).unwrap() - 0.5).abs() < 1e-6);
             }
@@ -175,16 +184,18 @@ mod tests {
             message.downcast_ref::<&str>().copied(),
             Some("LevelMeter.process: panic requested by the test hook")
         );
-        assert_eq!(meter.process_block(128), Ok(0));
+        assert_eq!(meter.process(128), 0);
     }
 
     #[test]
-    fn oversized_block_is_refused() {
+    fn an_oversized_block_is_clamped_and_counted() {
         let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
-        assert_eq!(
-            meter.process_block(LEVEL_INPUT_CAPACITY + 1),
-            Err(LEVEL_INPUT_CAPACITY)
-        );
-        assert_eq!(meter.level(0), None);
+        meter.input.fill(0.25);
+        // The whole buffer is metered (4096 samples at 48 kHz hold 8 complete 10 ms frames).
+        assert_eq!(meter.process(LEVEL_INPUT_CAPACITY + 1), 8);
+        assert_eq!(meter.dropped(), 1);
+        assert!((meter.level(0).unwrap() - 0.25).abs() < 1e-6);
+        assert_eq!(meter.process(128), 0);
+        assert_eq!(meter.dropped(), 1);
     }
 }
