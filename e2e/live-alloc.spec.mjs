@@ -1,8 +1,9 @@
-// The live path allocates nothing per render quantum in the processor's own JS
-// (web/worklet/processor.js, web/worklet/face-ring.js), on either transport: the page's
-// processor run in Node on the same V8 (e2e/support/processor-node.mjs), V8's sampling heap
-// profiler counting what the garbage collector has already freed. The wasm-bindgen glue's
-// share is measured and shown beside it.
+// The live path allocates nothing per render quantum, on either transport: neither the
+// processor's own JS (web/worklet/processor.js, web/worklet/face-ring.js) nor the wasm-bindgen
+// glue it calls (web/pkg/lipsync_hmm.js; a Rust `Result` or `Option<f64>` return would come
+// back as a fresh array or number). The page's processor runs in Node on the same V8
+// (e2e/support/processor-node.mjs), V8's sampling heap profiler counting what the garbage
+// collector has already freed.
 import { expect, test } from '@playwright/test';
 import { execFileSync } from 'node:child_process';
 import { join } from 'node:path';
@@ -14,7 +15,7 @@ const QUANTA = 30_000; // 80 s of audio at 48 kHz
 const PER_QUANTUM_BYTES = 0.5;
 
 for (const transport of ['shared', 'message']) {
-  test(`the processor's JS allocates nothing per quantum (${transport})`, () => {
+  test(`the processor and the engine's glue allocate nothing per quantum (${transport})`, () => {
     test.setTimeout(120_000);
     const out = execFileSync(process.execPath, [join(REPO_ROOT, 'e2e/support/processor-node.mjs'), transport, String(QUANTA)], { encoding: 'utf8' });
     const result = JSON.parse(out.trim().split('\n').at(-1));
@@ -26,5 +27,6 @@ for (const transport of ['shared', 'message']) {
     else expect(Math.abs(result.posted / seconds - 51)).toBeLessThan(3);
     expect(perQuantum('processor.js')).toBeLessThan(PER_QUANTUM_BYTES);
     expect(perQuantum('face-ring.js')).toBeLessThan(PER_QUANTUM_BYTES);
+    expect(perQuantum('lipsync_hmm.js')).toBeLessThan(PER_QUANTUM_BYTES);
   });
 }

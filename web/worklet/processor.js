@@ -361,7 +361,8 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     m.sessionMs = t.totalMs / t.totalFrames;
     m.postMs = t.postMs / t.totalFrames;
     m.batches = t.count;
-    m.dropped = this.synth ? this.synth.dropped() : 0;
+    // Blocks either buffer clamped, and faces the engine could not hold.
+    m.dropped = this.meter.dropped() + (this.synth ? this.synth.dropped() : 0);
     m.calibration = this.synth ? this.synth.calibration_progress() : 1;
     m.messages = this.messages;
     this.port.postMessage(m);
