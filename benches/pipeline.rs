@@ -15,6 +15,7 @@
 //!   be decoded is an error.
 //! - `BENCH_STAGES=frontend`: measure the front end only (with the model's front-end
 //!   configuration when there is a model); `npm run bench -- --only frontend` uses this.
+//!   `BENCH_STAGES=realtime`: the front end and the real-time step only (no offline synthesis).
 
 #[path = "common/quanta.rs"]
 mod quanta;
@@ -197,7 +198,9 @@ impl Row {
 
 /// Per-face cost of the live path over the whole recording: the time of the quanta between two
 /// 40 ms decisions (the provisional faces between them included when the options make them),
-/// as (mean, p99, max) in microseconds, and the number of decisions.
+/// as (mean, p99, max) in microseconds, and the number of decisions. The clock is read only
+/// after a quantum that completed a decision: reading the thread's CPU time is a system call
+/// of about a microsecond, which read around every quantum would add 30 of to each face.
 fn realtime_face_costs(
     clock: CpuClock,
     synth: &mut RealtimeSynth,
@@ -206,19 +209,18 @@ fn realtime_face_costs(
     synth.reset();
     let origin = Instant::now();
     let mut costs: Vec<f64> = Vec::with_capacity(samples.len() / 1000 + 8);
-    let mut pending = Duration::ZERO;
+    let mut since = clock.now(origin);
     for block in samples.chunks(QUANTUM) {
         let mut faces = 0usize;
-        let start = clock.now(origin);
         synth.push_live(block, &mut |f: &LiveFace| {
             faces += usize::from(f.kind == FaceKind::Decision);
             black_box(f);
         });
-        pending += clock.now(origin).saturating_sub(start);
         if faces > 0 {
-            let each = pending.as_secs_f64() * 1e6 / faces as f64;
+            let now = clock.now(origin);
+            let each = now.saturating_sub(since).as_secs_f64() * 1e6 / faces as f64;
             costs.extend(std::iter::repeat_n(each, faces));
-            pending = Duration::ZERO;
+            since = now;
         }
     }
     if costs.is_empty() {
@@ -270,6 +272,11 @@ fn offline_breakdown(
 /// `BENCH_STAGES=frontend`: only the front-end rows.
 fn frontend_only() -> bool {
     std::env::var("BENCH_STAGES").is_ok_and(|s| s == "frontend")
+}
+
+/// `BENCH_STAGES=realtime`: the front-end and real-time rows, no offline synthesis.
+fn realtime_only() -> bool {
+    std::env::var("BENCH_STAGES").is_ok_and(|s| s == "realtime")
 }
 
 /// The real-time configurations timed: the paper's decoder, the product's (`--realtime`, the
@@ -331,6 +338,75 @@ fn offline_configurations() -> [(&'static str, &'static str, DecodeSettings); 4]
     ]
 }
 
+/// The real-time rows. The configurations take turns run by run, so that a change of load on
+/// a shared machine weighs on all of them alike, and the 10 ms grid's cost is also given as
+/// its ratio to the decisions-only step of the same turn (median over the turns).
+fn realtime_rows(
+    clock: CpuClock,
+    model: &Model,
+    samples: &[f32],
+    rate: u32,
+) -> BenchResult<Vec<Row>> {
+    let configurations = realtime_configurations();
+    let mut synths = Vec::with_capacity(configurations.len());
+    for (_, label, options) in &configurations {
+        synths.push(
+            RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options.clone())
+                .map_err(|e| format!("{label}: {e}"))?,
+        );
+    }
+    let mut runs = vec![Vec::with_capacity(RUNS); configurations.len()];
+    for _ in 0..RUNS {
+        for ((_, label, _), (synth, runs)) in configurations
+            .iter()
+            .zip(synths.iter_mut().zip(runs.iter_mut()))
+        {
+            runs.push(
+                realtime_face_costs(clock, synth, samples).map_err(|e| format!("{label}: {e}"))?,
+            );
+        }
+    }
+    let position = |key: &str| configurations.iter().position(|(k, _, _)| *k == key);
+    let fine_ratio = match (
+        position("realtime_step_live"),
+        position("realtime_step_live_decisions"),
+    ) {
+        (Some(fine), Some(decisions)) => {
+            let mut ratios: Vec<f64> = runs[fine]
+                .iter()
+                .zip(&runs[decisions])
+                .map(|(f, d)| f.0 / d.0.max(1e-9))
+                .collect();
+            ratios.sort_by(f64::total_cmp);
+            Some((fine, ratios[RUNS / 2]))
+        }
+        _ => None,
+    };
+    let mut rows = Vec::with_capacity(configurations.len());
+    for (i, ((key, label, _), mut runs)) in configurations.into_iter().zip(runs).enumerate() {
+        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mean, p99, max, faces) = runs[RUNS / 2];
+        let mut extra = vec![
+            ("mean_us_per_face", mean),
+            ("p99_us_per_face", p99),
+            ("max_us_per_face", max),
+            ("fastest_run_mean_us_per_face", runs[0].0),
+            ("slowest_run_mean_us_per_face", runs[RUNS - 1].0),
+            ("faces", faces as f64),
+        ];
+        if let Some((_, ratio)) = fine_ratio.filter(|(fine, _)| *fine == i) {
+            extra.push(("cost_ratio_to_decisions_only", ratio));
+        }
+        rows.push(Row {
+            key,
+            label,
+            seconds_per_second: 40_000.0 / mean.max(1e-9),
+            extra,
+        });
+    }
+    Ok(rows)
+}
+
 fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> BenchResult<Vec<Row>> {
     let Audio {
         samples,
@@ -369,31 +445,9 @@ fn measure(clock: CpuClock, input: &Input, model: Option<&Model>) -> BenchResult
     if frontend_only() {
         return Ok(rows);
     }
-    for (key, label, options) in realtime_configurations() {
-        let mut synth = RealtimeSynth::new(model.clone(), rate, realtime::adaptive(), options)
-            .map_err(|e| format!("{label}: {e}"))?;
-        let mut runs = Vec::with_capacity(RUNS);
-        for _ in 0..RUNS {
-            runs.push(
-                realtime_face_costs(clock, &mut synth, samples)
-                    .map_err(|e| format!("{label}: {e}"))?,
-            );
-        }
-        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (mean, p99, max, faces) = runs[RUNS / 2];
-        rows.push(Row {
-            key,
-            label,
-            seconds_per_second: 40_000.0 / mean.max(1e-9),
-            extra: vec![
-                ("mean_us_per_face", mean),
-                ("p99_us_per_face", p99),
-                ("max_us_per_face", max),
-                ("fastest_run_mean_us_per_face", runs[0].0),
-                ("slowest_run_mean_us_per_face", runs[RUNS - 1].0),
-                ("faces", faces as f64),
-            ],
-        });
+    rows.extend(realtime_rows(clock, model, samples, rate)?);
+    if realtime_only() {
+        return Ok(rows);
     }
     let smoothing = SmoothingSettings::default();
     for (key, label, decode) in offline_configurations() {
