@@ -17,8 +17,8 @@ use crate::decoding::{
     RealtimeOptions, RealtimeSynth, SearchKind, DEFAULT_SOFT_TEMPERATURE,
 };
 use crate::face::{FaceFrame, FaceShape, Source, FACE_FRAME_MS, SHAPE_DIMS};
-use crate::features::Normalisation;
-use crate::model::{from_bytes, Model};
+use crate::features::{FeatureError, Normalisation, CALIBRATION_SECONDS};
+use crate::model::{from_bytes, Model, ModelError};
 use crate::output;
 use crate::smoothing::SmoothingSettings;
 
@@ -36,6 +36,70 @@ const LIVE_FACE_CAPACITY: usize = 64;
 
 fn js_err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
+}
+
+/// Why a [`LiveSynth`] could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveSynthError {
+    /// `calibrate_seconds` is neither 0 (adapt continuously) nor a calibration length.
+    #[error(
+        "LiveSynth: calibrate_seconds is {0}; it must be 0 (adapt continuously) or lie in {min}..={max} seconds",
+        min = CALIBRATION_SECONDS.start(),
+        max = CALIBRATION_SECONDS.end()
+    )]
+    CalibrationSeconds(f32),
+    /// The waiting calibration was asked for without a calibration period.
+    #[error(
+        "LiveSynth: wait_for_calibration needs calibrate_seconds in {min}..={max} seconds, got 0 (nothing to wait for)",
+        min = CALIBRATION_SECONDS.start(),
+        max = CALIBRATION_SECONDS.end()
+    )]
+    NothingToWaitFor,
+    /// The model bytes did not parse.
+    #[error("LiveSynth: model: {0}")]
+    Model(#[from] ModelError),
+    /// The front end refused the sample rate or the normalisation.
+    #[error("LiveSynth: {0}")]
+    Features(#[from] FeatureError),
+}
+
+impl LiveSynthError {
+    /// A JavaScript `RangeError` for a calibration value out of range, an `Error` otherwise.
+    fn into_js(self) -> JsValue {
+        let message = self.to_string();
+        match self {
+            Self::CalibrationSeconds(_) | Self::NothingToWaitFor => {
+                js_sys::RangeError::new(&message).into()
+            }
+            Self::Model(_) | Self::Features(_) => js_sys::Error::new(&message).into(),
+        }
+    }
+}
+
+/// The live normalisation for the constructor's calibration arguments: 0 adapts continuously;
+/// a length in [`CALIBRATION_SECONDS`] calibrates on that much input, the face moving meanwhile
+/// or, with `wait`, closed until the calibration is over (the paper's real-time mode,
+/// `lipsync synth --realtime --calibrate-wait`).
+pub fn live_normalisation(
+    calibrate_seconds: f32,
+    wait: bool,
+) -> Result<Normalisation, LiveSynthError> {
+    if calibrate_seconds == 0.0 {
+        return if wait {
+            Err(LiveSynthError::NothingToWaitFor)
+        } else {
+            Ok(realtime::adaptive())
+        };
+    }
+    if !CALIBRATION_SECONDS.contains(&calibrate_seconds) {
+        return Err(LiveSynthError::CalibrationSeconds(calibrate_seconds));
+    }
+    let seconds = calibrate_seconds;
+    Ok(if wait {
+        Normalisation::WaitingCalibration { seconds }
+    } else {
+        Normalisation::Calibrate { seconds }
+    })
 }
 
 /// Writes a live face: the record of [`write_face`] with its own time and kind.
@@ -116,40 +180,44 @@ pub struct LiveSynth {
     faces: Vec<f32>,
     face_count: usize,
     dropped: u32,
+    /// The calibration mutes the faces until it is over.
+    waits: bool,
 }
 
 #[wasm_bindgen]
 impl LiveSynth {
     /// Parses `model_bytes` and prepares live synthesis at `sample_rate` Hz. With
-    /// `calibrate_seconds > 0` the first seconds of input calibrate the silence threshold and the
-    /// means while the face already moves (from the model's stream priors); otherwise running
-    /// means adapt continuously from the priors. Faces are decoded with
-    /// [`RealtimeOptions::live`] (early faces, 20 ms sooner than the paper's decoder, and the
-    /// provisional faces on the 10 ms grid).
+    /// `calibrate_seconds` 0 running means adapt continuously from the model's stream priors;
+    /// with a length in 0.1..=600 s the first seconds of input calibrate the silence threshold
+    /// and the means while the face already moves, or, with `wait_for_calibration` true, while
+    /// the mouth stays closed (the paper's real-time mode; `undefined` = false). Other values
+    /// throw a `RangeError` naming the argument; a bad model or sample rate throws an `Error`.
+    /// Faces are decoded with [`RealtimeOptions::live`] (early faces, 20 ms sooner than the
+    /// paper's decoder, and the provisional faces on the 10 ms grid).
     #[wasm_bindgen(constructor)]
     pub fn new(
         model_bytes: &[u8],
         sample_rate: u32,
         calibrate_seconds: f32,
         smooth: bool,
-    ) -> Result<LiveSynth, JsError> {
-        let model = from_bytes(model_bytes).map_err(js_err)?;
-        Self::with_model(model, sample_rate, calibrate_seconds, smooth)
+        wait_for_calibration: Option<bool>,
+    ) -> Result<LiveSynth, JsValue> {
+        let wait = wait_for_calibration.unwrap_or(false);
+        live_normalisation(calibrate_seconds, wait)
+            .and_then(|norm| {
+                let model = from_bytes(model_bytes)?;
+                Self::with_model(model, sample_rate, norm, smooth)
+            })
+            .map_err(LiveSynthError::into_js)
     }
 
     fn with_model(
         model: Model,
         sample_rate: u32,
-        calibrate_seconds: f32,
+        norm: Normalisation,
         smooth: bool,
-    ) -> Result<LiveSynth, JsError> {
-        let norm = if calibrate_seconds > 0.0 {
-            Normalisation::Calibrate {
-                seconds: calibrate_seconds,
-            }
-        } else {
-            realtime::adaptive()
-        };
+    ) -> Result<LiveSynth, LiveSynthError> {
+        let waits = matches!(norm, Normalisation::WaitingCalibration { .. });
         let smoothing = if smooth {
             SmoothingSettings::default()
         } else {
@@ -159,14 +227,20 @@ impl LiveSynth {
             smoothing,
             ..RealtimeOptions::live()
         };
-        let synth = RealtimeSynth::new(model, sample_rate, norm, options).map_err(js_err)?;
+        let synth = RealtimeSynth::new(model, sample_rate, norm, options)?;
         Ok(LiveSynth {
             synth,
             input: vec![0.0; LIVE_INPUT_CAPACITY],
             faces: vec![0.0; LIVE_FACE_CAPACITY * FACE_STRIDE],
             face_count: 0,
             dropped: 0,
+            waits,
         })
+    }
+
+    /// Whether the mouth stays closed during the calibration (`wait_for_calibration`).
+    pub fn waits_for_calibration(&self) -> bool {
+        self.waits
     }
 
     /// Byte address of the input buffer ([`input_capacity`](Self::input_capacity) samples).
@@ -400,5 +474,110 @@ impl Synthesizer {
             self.model.states.len() as u32,
             self.model.sequences.len() as u32,
         ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::synthetic::speech_like;
+
+    const RATE: u32 = 16_000;
+    const QUANTUM: usize = 128;
+
+    fn default_model() -> Model {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/default.lsm");
+        let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        from_bytes(&bytes).unwrap_or_else(|e| panic!("{path}: {e}"))
+    }
+
+    /// Every face record of `samples` streamed quantum by quantum through the input buffer, as
+    /// the worklet does: (audio end in ms, source, lip height).
+    fn stream(live: &mut LiveSynth, samples: &[f32]) -> Vec<(f32, f32, f32)> {
+        let mut out = Vec::new();
+        for block in samples.chunks(QUANTUM) {
+            live.input[..block.len()].copy_from_slice(block);
+            let n = live.process(block.len());
+            for rec in live.faces[..n * FACE_STRIDE].chunks_exact(FACE_STRIDE) {
+                out.push((rec[AUDIO_END_SLOT], rec[3], rec[1]));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn calibration_arguments_map_to_the_front_ends_normalisations() {
+        assert_eq!(
+            live_normalisation(0.0, false).expect("adaptive"),
+            realtime::adaptive()
+        );
+        assert_eq!(
+            live_normalisation(3.0, false).expect("calibration"),
+            Normalisation::Calibrate { seconds: 3.0 }
+        );
+        assert_eq!(
+            live_normalisation(3.0, true).expect("waiting calibration"),
+            Normalisation::WaitingCalibration { seconds: 3.0 }
+        );
+        for bad in [f32::NAN, -1.0, 0.05, 601.0, f32::INFINITY] {
+            for wait in [false, true] {
+                let e = live_normalisation(bad, wait).expect_err("out of range");
+                assert!(matches!(e, LiveSynthError::CalibrationSeconds(_)), "{e}");
+                assert!(e.to_string().contains("calibrate_seconds"), "{e}");
+            }
+        }
+        let e = live_normalisation(0.0, true).expect_err("nothing to wait for");
+        assert!(matches!(e, LiveSynthError::NothingToWaitFor));
+        assert!(e.to_string().contains("wait_for_calibration"), "{e}");
+    }
+
+    #[test]
+    fn the_waiting_calibration_keeps_the_mouth_closed_until_it_is_over() {
+        let model = default_model();
+        let samples = speech_like(RATE, 3.0, 5);
+        let seconds = 1.5;
+        let build = |wait| {
+            let norm = live_normalisation(seconds, wait).expect("valid calibration");
+            LiveSynth::with_model(model.clone(), RATE, norm, true).expect("live synthesiser")
+        };
+        let first_voiced = |faces: &[(f32, f32, f32)]| {
+            faces
+                .iter()
+                .find(|f| f.1 != 0.0)
+                .map(|f| f.0)
+                .expect("the speech-like signal voices a face")
+        };
+        let calibration_ms = seconds * 1000.0;
+
+        let mut waiting = build(true);
+        assert!(waiting.waits_for_calibration());
+        for _ in 0..2 {
+            // After a reset the calibration starts over and the mouth waits again.
+            let faces = stream(&mut waiting, &samples);
+            let during: Vec<_> = faces.iter().filter(|f| f.0 <= calibration_ms).collect();
+            assert!(during.len() > 100, "{} faces in the period", during.len());
+            assert!(
+                during.iter().all(|f| f.1 == 0.0),
+                "a face voiced while waiting"
+            );
+            let shut = during[0].2;
+            assert!(
+                during.iter().all(|f| f.2 == shut),
+                "the mouth moved while waiting"
+            );
+            let voiced = first_voiced(&faces);
+            assert!(
+                voiced > calibration_ms && voiced < calibration_ms + 500.0,
+                "first voiced face at {voiced} ms"
+            );
+            waiting.reset();
+        }
+
+        // Without the wait the same calibration lets the face move from the first syllable.
+        let mut moving = build(false);
+        assert!(!moving.waits_for_calibration());
+        let voiced = first_voiced(&stream(&mut moving, &samples));
+        assert!(voiced < 600.0, "first voiced face at {voiced} ms");
+        assert_eq!(moving.dropped(), 0);
     }
 }
