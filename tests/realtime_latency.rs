@@ -21,9 +21,8 @@ use lipsync_hmm::model::{from_bytes, Model};
 
 const RATE: u32 = 48_000;
 const QUANTUM: usize = 128;
-/// Onset lag the live configuration must not exceed (ms): the measured figure (41.2 ms), just
-/// above the 40 ms target.
-const ONSET_BOUND_MS: f64 = 43.0;
+/// Onset lag the live configuration must not exceed (ms): the target (measured 37.0 ms).
+const ONSET_BOUND_MS: f64 = 40.0;
 const SENTENCES: &str = "The quick brown fox jumps over the lazy dog. \
     Bin blue at F two now. Place green by D seven soon. \
     She sells sea shells by the sea shore, and the shells she sells are surely sea shells. \
@@ -228,9 +227,23 @@ fn aah_bursts_open_the_mouth_quickly() {
             ..RealtimeOptions::live()
         },
     );
+    let maps_only = measure(
+        "worklet options, 10 ms grid, maps only",
+        RealtimeOptions {
+            tentative_decisions: false,
+            ..RealtimeOptions::live()
+        },
+    );
     let low = measure(
         "worklet options, 10 ms grid (the worklet)",
         RealtimeOptions::live(),
+    );
+    // The tentative decision after a face's third frame shows the decision 10 ms early.
+    assert!(
+        low.1 <= maps_only.1,
+        "onset {:.1} ms with tentative decisions vs {:.1} ms with the maps alone",
+        low.1,
+        maps_only.1
     );
     // Provisional faces show the opening before its first decision.
     assert!(
@@ -252,9 +265,9 @@ fn aah_bursts_open_the_mouth_quickly() {
         low.0,
         paper.0
     );
-    // The target is 40 ms. The worklet's configuration (10 ms grid) measures 41.2 ms on the
-    // live face stream (18 Dec 2026, the default model; 65.9 ms on its 40 ms decisions alone);
-    // the bound sits just above that figure, so any regression fails.
+    // The target is 40 ms. The worklet's configuration (10 ms grid, tentative decisions)
+    // measures 37.0 ms on the live face stream (18 Dec 2026, the default model; 41.2 ms with
+    // the provisional-face maps alone, 65.9 ms on its 40 ms decisions alone).
     assert!(
         low.1 <= ONSET_BOUND_MS,
         "10 ms grid onset lag {:.1} ms (bound {ONSET_BOUND_MS} ms, target 40 ms)",

@@ -5,7 +5,7 @@
 //! the face being built has said so far. The decisions themselves are untouched (the 25 fps
 //! track stays the paper's); a provisional face is never fed back into the decoder.
 
-use crate::face::{FaceFrame, FaceShape, Source};
+use crate::face::{FaceFrame, FaceShape, Source, FRAMES_PER_FACE};
 use crate::features::{StreamFrame, FEATURE_DIMS};
 use crate::refine::{FaceFeatures, ProvisionalFaces};
 
@@ -50,6 +50,24 @@ pub struct ProvisionalInputs {
     pub heard_voice: bool,
 }
 
+/// One face's acoustic frames as the decoder decides on them: their codebook symbols, how many
+/// count as voice and the first that does (`FRAMES_PER_FACE` when none does).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct FaceWindow {
+    pub(crate) symbols: [[u8; 5]; FRAMES_PER_FACE],
+    pub(crate) voiced: usize,
+    pub(crate) first_voiced: usize,
+}
+
+impl FaceWindow {
+    /// No frame yet.
+    const EMPTY: Self = Self {
+        symbols: [[0; 5]; FRAMES_PER_FACE],
+        voiced: 0,
+        first_voiced: FRAMES_PER_FACE,
+    };
+}
+
 /// The provisional-face state of a live decoder. Allocates nothing after construction.
 #[derive(Clone, Debug)]
 pub(crate) struct FineGrid {
@@ -58,18 +76,25 @@ pub(crate) struct FineGrid {
     partial_sum: FaceFeatures,
     partial_frames: usize,
     partial_voiced: bool,
+    /// The frames heard of the face being built, for a tentative decision.
+    window: FaceWindow,
+    /// The newest frame heard counts as voice.
+    newest_voiced: bool,
     last: FaceFrame,
     previous: FaceFeatures,
     heard_voice: bool,
     /// A decision has been made since the start: provisional faces start from one.
     started: bool,
+    /// The face after the last frame but one is a tentative decision (made by the decoder).
+    tentative: bool,
     inputs: ProvisionalInputs,
 }
 
 impl FineGrid {
     /// `maps` may be `None` (a model without them): the provisional faces then hold the last
-    /// decision.
-    pub(crate) fn new(maps: Option<ProvisionalFaces>, silence: FaceShape) -> Self {
+    /// decision. With `tentative` the decoder replaces the face after a face's last frame but
+    /// one with a tentative decision ([`tentative_window`](Self::tentative_window)).
+    pub(crate) fn new(maps: Option<ProvisionalFaces>, silence: FaceShape, tentative: bool) -> Self {
         let last = FaceFrame {
             index: 0,
             shape: silence,
@@ -82,10 +107,13 @@ impl FineGrid {
             partial_sum: [0.0; FEATURE_DIMS],
             partial_frames: 0,
             partial_voiced: false,
+            window: FaceWindow::EMPTY,
+            newest_voiced: false,
             last,
             previous: [0.0; FEATURE_DIMS],
             heard_voice: false,
             started: false,
+            tentative,
             inputs: ProvisionalInputs {
                 frames_heard: 0,
                 previous: [0.0; FEATURE_DIMS],
@@ -99,7 +127,7 @@ impl FineGrid {
 
     /// Back to the start of a stream.
     pub(crate) fn reset(&mut self) {
-        *self = Self::new(self.maps.take(), self.silence);
+        *self = Self::new(self.maps.take(), self.silence, self.tentative);
     }
 
     /// A decision was made: it becomes the face provisional estimates start from.
@@ -111,11 +139,26 @@ impl FineGrid {
         self.partial_sum = [0.0; FEATURE_DIMS];
         self.partial_frames = 0;
         self.partial_voiced = false;
+        self.window = FaceWindow::EMPTY;
     }
 
-    /// Takes one frame of the face being built (`voiced`: it counts as voice) and returns the
-    /// provisional face after it, for face `index`.
-    pub(crate) fn heard(&mut self, frame: &StreamFrame, voiced: bool, index: u64) -> FaceFrame {
+    /// Takes one frame of the face being built (`symbols`: its codebook symbols; `voiced`: it
+    /// counts as voice) and returns the provisional face after it, for face `index`.
+    pub(crate) fn heard(
+        &mut self,
+        frame: &StreamFrame,
+        symbols: [u8; 5],
+        voiced: bool,
+        index: u64,
+    ) -> FaceFrame {
+        self.newest_voiced = voiced;
+        if let Some(slot) = self.window.symbols.get_mut(self.partial_frames) {
+            *slot = symbols;
+            if voiced {
+                self.window.voiced += 1;
+                self.window.first_voiced = self.window.first_voiced.min(self.partial_frames);
+            }
+        }
         for (s, v) in self.partial_sum.iter_mut().zip(frame.features.iter()) {
             *s += v;
         }
@@ -130,7 +173,9 @@ impl FineGrid {
             last: self.last.shape,
             heard_voice: self.heard_voice || self.partial_voiced,
         };
-        let shape = match (&self.maps, self.inputs.heard_voice) {
+        // A tentative decision replaces the estimate after the face's last frame but one.
+        let decided_instead = self.tentative && self.partial_frames == FRAMES_PER_FACE - 1;
+        let shape = match (&self.maps, self.inputs.heard_voice && !decided_instead) {
             (Some(maps), true) => maps.estimate(
                 self.inputs.frames_heard,
                 &self.inputs.previous,
@@ -145,6 +190,31 @@ impl FineGrid {
             shape,
             ..self.last
         }
+    }
+
+    /// After all but the last frame of the face being built: the face's window with the newest
+    /// frame standing in for the missing one (its symbols and voicing repeated, as the front
+    /// end's previews repeat it for the deltas), and the mean features the decoder would read.
+    /// `None` without tentative decisions.
+    pub(crate) fn tentative_window(&self) -> Option<(FaceWindow, FaceFeatures)> {
+        if !self.tentative || self.partial_frames != FRAMES_PER_FACE - 1 {
+            return None;
+        }
+        let newest = self.partial_frames - 1;
+        let mut window = self.window;
+        window.symbols[FRAMES_PER_FACE - 1] = window.symbols[newest];
+        if self.newest_voiced {
+            window.voiced += 1;
+        }
+        let mut features = [0.0; FEATURE_DIMS];
+        for ((f, s), v) in features
+            .iter_mut()
+            .zip(&self.partial_sum)
+            .zip(&self.inputs.newest)
+        {
+            *f = (s + v) / FRAMES_PER_FACE as f32;
+        }
+        Some((window, features))
     }
 
     /// Whether a decision has been made: before the first one there is no face to start from,

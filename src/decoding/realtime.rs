@@ -1,6 +1,6 @@
 //! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
 
-use super::fine::{FaceKind, FineGrid, LiveFace, ProvisionalInputs};
+use super::fine::{FaceKind, FaceWindow, FineGrid, LiveFace, ProvisionalInputs};
 use super::offline::encode;
 use super::process_path::{
     best_onset_start, continuation_score, decide_scored, soft_shapes_onset, soft_shapes_scored,
@@ -56,6 +56,12 @@ pub struct RealtimeOptions {
     /// held). Decisions are unchanged. With `early_faces` the front end previews every frame
     /// ([`StreamingFrontEnd::set_previews`]). `false` = decisions only.
     pub fine_grid: bool,
+    /// Beyond the paper, with `fine_grid`: the provisional face after the third frame of a face
+    /// is the decision the decoder would make if the fourth frame repeated the third (the
+    /// decoder's state left as it was), instead of the map's estimate: the decision 10 ms
+    /// early, for a faster onset (`decoding::fine`). Costs one more decoding per 40 ms.
+    /// `false` = the maps' estimate after every frame.
+    pub tentative_decisions: bool,
 }
 
 impl Default for RealtimeOptions {
@@ -71,6 +77,7 @@ impl Default for RealtimeOptions {
             hangover_faces: 0,
             refine: false,
             fine_grid: false,
+            tentative_decisions: false,
         }
     }
 }
@@ -94,6 +101,7 @@ impl RealtimeOptions {
     pub fn live() -> Self {
         Self {
             fine_grid: true,
+            tentative_decisions: true,
             ..Self::recommended().low_latency()
         }
     }
@@ -137,6 +145,8 @@ pub struct RealtimeDecoder {
     /// Frames come as previews first (early faces with the fine grid): only previews give
     /// provisional faces.
     previews: bool,
+    /// The provisional face after a face's third frame is a tentative decision.
+    tentative_decisions: bool,
 }
 
 impl RealtimeDecoder {
@@ -174,9 +184,10 @@ impl RealtimeDecoder {
                 .and_then(StreamingRefiner::new),
             fine: options.fine_grid.then(|| {
                 let maps = model.provisional.clone().filter(|_| options.refine);
-                FineGrid::new(maps, model.silence_shape)
+                FineGrid::new(maps, model.silence_shape, options.tentative_decisions)
             }),
             previews: options.fine_grid && options.early_faces,
+            tentative_decisions: options.fine_grid && options.tentative_decisions,
         }
     }
 
@@ -221,32 +232,53 @@ impl RealtimeDecoder {
         if self.filled < FRAMES_PER_FACE {
             return None;
         }
-        let sounding = self.voiced >= self.settings.voiced_min.max(1);
+        let window = FaceWindow {
+            symbols: self.window,
+            voiced: self.voiced,
+            first_voiced: self.first_voiced,
+        };
+        self.filled = 0;
+        self.voiced = 0;
+        self.first_voiced = FRAMES_PER_FACE;
+        self.last_features = self.face_sum.map(|s| s / FRAMES_PER_FACE as f32);
+        self.face_sum = [0.0; FEATURE_DIMS];
+        let features = self.last_features;
+        let face = self.decide(model, window, &features);
+        if let Some(f) = &mut self.fine {
+            f.decided(&face, &features);
+        }
+        Some(face)
+    }
+
+    /// The decision on a whole face's window: voicing (with the hangover), the line choice,
+    /// the soft output, smoothing and refinement, advancing the decoder's state.
+    fn decide(&mut self, model: &Model, window: FaceWindow, features: &FaceFeatures) -> FaceFrame {
+        let FaceWindow {
+            symbols: mut obs,
+            voiced,
+            first_voiced,
+        } = window;
+        let sounding = voiced >= self.settings.voiced_min.max(1);
         let voiced = sounding || self.hangover_left > 0;
         self.hangover_left = if sounding {
             self.hangover_faces
         } else {
             self.hangover_left.saturating_sub(1)
         };
-        let first_voiced = self.first_voiced.min(FRAMES_PER_FACE - 1);
-        self.filled = 0;
-        self.voiced = 0;
-        self.first_voiced = FRAMES_PER_FACE;
+        let first_voiced = first_voiced.min(FRAMES_PER_FACE - 1);
         let (shape, source, log_prob) = if voiced {
             let onset = self.onset_any_position && self.prev == Prev::Silent;
             if onset {
                 // The sound starts inside this face: decode it from its voiced part, as if it
                 // had sounded all along, so that the face shows the sound and not the pause.
-                let sound = self.window[first_voiced];
-                self.window[..first_voiced]
-                    .iter_mut()
-                    .for_each(|o| *o = sound);
+                let sound = obs[first_voiced];
+                obs[..first_voiced].iter_mut().for_each(|o| *o = sound);
             }
-            let best = window_best_scored(model, &self.settings, &self.window, 1, &mut self.scores);
-            let continuation = continuation_score(model, self.prev, &self.window, 1);
+            let best = window_best_scored(model, &self.settings, &obs, 1, &mut self.scores);
+            let continuation = continuation_score(model, self.prev, &obs, 1);
             let mut choice = decide_scored(self.prev, 1, &best, continuation);
             if onset {
-                let (seq, pos, p) = best_onset_start(model, &self.window, &mut self.scores);
+                let (seq, pos, p) = best_onset_start(model, &obs, &mut self.scores);
                 if p >= best.state.1 {
                     choice = LineChoice {
                         next: Prev::Sequence { seq, end: pos + 1 },
@@ -304,21 +336,42 @@ impl RealtimeDecoder {
         let index = self.next_index;
         self.next_index += 1;
         let mut shape = self.smoother.push(shape, source);
-        self.last_features = self.face_sum.map(|s| s / FRAMES_PER_FACE as f32);
-        self.face_sum = [0.0; FEATURE_DIMS];
         if let Some(r) = &mut self.refiner {
-            r.push(&self.last_features, source, &mut shape);
+            r.push(features, source, &mut shape);
         }
-        let face = FaceFrame {
+        FaceFrame {
             index,
             shape,
             source,
             log_prob,
-        };
-        if let Some(f) = &mut self.fine {
-            f.decided(&face, &self.last_features);
         }
-        Some(face)
+    }
+
+    /// What [`decide`](Self::decide) would give for `window` now, leaving the decoder's
+    /// state as it was. Allocates nothing.
+    fn decide_tentatively(
+        &mut self,
+        model: &Model,
+        window: FaceWindow,
+        features: &FaceFeatures,
+    ) -> FaceFrame {
+        let (prev, hangover_left, next_index) = (self.prev, self.hangover_left, self.next_index);
+        let smoother = self.smoother.clone();
+        let face = match self.refiner.as_ref().map(StreamingRefiner::checkpoint) {
+            Some(checkpoint) => {
+                let face = self.decide(model, window, features);
+                if let Some(r) = &mut self.refiner {
+                    r.rewind(checkpoint);
+                }
+                face
+            }
+            None => self.decide(model, window, features),
+        };
+        self.prev = prev;
+        self.hangover_left = hangover_left;
+        self.next_index = next_index;
+        self.smoother = smoother;
+        face
     }
 
     /// [`push`](Self::push) for the live stream: the decision every fourth frame and, with
@@ -335,7 +388,16 @@ impl RealtimeDecoder {
         if frame.preview != self.previews || !fine.started() {
             return None;
         }
-        let face = fine.heard(frame, frame.voiced && !frame.muted, self.next_index);
+        let symbols = if self.tentative_decisions {
+            encode(model, &frame.features)
+        } else {
+            [0; 5]
+        };
+        let voiced = frame.voiced && !frame.muted;
+        let mut face = fine.heard(frame, symbols, voiced, self.next_index);
+        if let Some((window, features)) = fine.tentative_window() {
+            face.shape = self.decide_tentatively(model, window, &features).shape;
+        }
         Some((face, FaceKind::Provisional))
     }
 
@@ -501,4 +563,109 @@ pub fn run_realtime_with_features(
     }
     frames.truncate(faces);
     Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::analyse;
+    use crate::features::synthetic::speech_like;
+    use crate::model::from_bytes;
+
+    fn default_model() -> Model {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/default.lsm");
+        let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        from_bytes(&bytes).unwrap_or_else(|e| panic!("{path}: {e}"))
+    }
+
+    /// Feature frames of a speech-like signal, each face's fourth frame a copy of its third:
+    /// then a tentative decision after the third frame sees exactly the face's window.
+    fn frames(model: &Model) -> Vec<StreamFrame> {
+        let rate = 16_000;
+        let a = analyse(&speech_like(rate, 4.0, 3), rate, &model.frontend).expect("analysis");
+        let mut out: Vec<StreamFrame> = a
+            .features
+            .iter()
+            .zip(&a.voiced)
+            .enumerate()
+            .map(|(k, (f, &voiced))| StreamFrame {
+                index: k as u64,
+                features: *f,
+                log_energy: 0.0,
+                voiced,
+                calibrating: false,
+                muted: false,
+                preview: false,
+            })
+            .collect();
+        out.truncate(out.len() / FRAMES_PER_FACE * FRAMES_PER_FACE);
+        for face in out.chunks_exact_mut(FRAMES_PER_FACE) {
+            let third = face[FRAMES_PER_FACE - 2];
+            face[FRAMES_PER_FACE - 1] = StreamFrame {
+                index: third.index + 1,
+                ..third
+            };
+        }
+        out
+    }
+
+    /// The live stream of `frames` as the front end delivers it with previews: each face's
+    /// first three frames as previews when analysed, then its four frames final.
+    fn live(model: &Model, options: RealtimeOptions, frames: &[StreamFrame]) -> Vec<FaceFrame> {
+        let mut decoder = RealtimeDecoder::new(model, options);
+        let mut out = Vec::new();
+        for face in frames.chunks_exact(FRAMES_PER_FACE) {
+            for f in &face[..FRAMES_PER_FACE - 1] {
+                let preview = StreamFrame {
+                    preview: true,
+                    ..*f
+                };
+                out.extend(decoder.push_live(model, &preview).map(|(face, _)| face));
+            }
+            for f in face {
+                out.extend(decoder.push_live(model, f).map(|(face, _)| face));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_tentative_decision_is_the_decision_early_and_leaves_the_decoder_as_it_was() {
+        let model = default_model();
+        let frames = frames(&model);
+        let tentative = live(&model, RealtimeOptions::live(), &frames);
+        let maps_only = live(
+            &model,
+            RealtimeOptions {
+                tentative_decisions: false,
+                ..RealtimeOptions::live()
+            },
+            &frames,
+        );
+        assert_eq!(tentative.len(), maps_only.len());
+        // Per face: three provisional faces, then the decision (none before the first one).
+        let (first, rest) = tentative.split_at(1);
+        let mut voiced = 0;
+        for (face, maps) in rest
+            .chunks_exact(FRAMES_PER_FACE)
+            .zip(maps_only[1..].chunks_exact(FRAMES_PER_FACE))
+        {
+            let decision = face[FRAMES_PER_FACE - 1];
+            assert_eq!(decision, maps[FRAMES_PER_FACE - 1], "decisions untouched");
+            assert_eq!(
+                face[FRAMES_PER_FACE - 2].shape,
+                decision.shape,
+                "face {}: the tentative decision saw the whole window",
+                decision.index
+            );
+            assert_eq!(
+                face[..2],
+                maps[..2],
+                "the first two estimates are the maps'"
+            );
+            voiced += usize::from(decision.source != Source::Silence);
+        }
+        assert_eq!(first, &maps_only[..1]);
+        assert!(voiced > 20, "{voiced} voiced decisions");
+    }
 }

@@ -16,7 +16,7 @@ mod provisional;
 mod streaming;
 
 pub use provisional::ProvisionalFaces;
-pub use streaming::StreamingRefiner;
+pub use streaming::{RefinerCheckpoint, StreamingRefiner};
 
 use crate::face::{FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::{FaceShape, SHAPE_DIMS};

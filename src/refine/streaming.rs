@@ -1,9 +1,18 @@
 //! The causal refiner of the real-time decoder: ring buffers of the last faces, allocated once.
 
 use super::{FaceFeatures, Refiner};
-use crate::face::FaceShape;
 use crate::face::Source;
+use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::features::FEATURE_DIMS;
+
+/// What [`StreamingRefiner::push`] changes, to undo a push ([`StreamingRefiner::rewind`]).
+#[derive(Clone, Copy, Debug)]
+pub struct RefinerCheckpoint {
+    pushed: usize,
+    heard_voice: bool,
+    features: FaceFeatures,
+    projection: [f32; SHAPE_DIMS],
+}
 
 /// Keeps the context a causal [`Refiner`] reads and corrects one face at a time.
 #[derive(Clone, Debug)]
@@ -39,6 +48,33 @@ impl StreamingRefiner {
     pub fn reset(&mut self) {
         self.pushed = 0;
         self.heard_voice = false;
+    }
+
+    /// The state the next [`push`](Self::push) would change. Allocates nothing.
+    pub fn checkpoint(&self) -> RefinerCheckpoint {
+        let m = self.refiner.components();
+        let slot = self.pushed;
+        let p = slot % (self.projections.len() / m);
+        let mut projection = [0.0; SHAPE_DIMS];
+        projection[..m].copy_from_slice(&self.projections[p * m..(p + 1) * m]);
+        RefinerCheckpoint {
+            pushed: slot,
+            heard_voice: self.heard_voice,
+            features: self.features[slot % self.features.len()],
+            projection,
+        }
+    }
+
+    /// Undoes the pushes since `checkpoint` was taken (one at most: a push overwrites one slot).
+    pub fn rewind(&mut self, checkpoint: RefinerCheckpoint) {
+        let m = self.refiner.components();
+        let slot = checkpoint.pushed;
+        let p = slot % (self.projections.len() / m);
+        let f_len = self.features.len();
+        self.features[slot % f_len] = checkpoint.features;
+        self.projections[p * m..(p + 1) * m].copy_from_slice(&checkpoint.projection[..m]);
+        self.pushed = slot;
+        self.heard_voice = checkpoint.heard_voice;
     }
 
     /// Records face `features` and its decoded `shape`, then corrects `shape` in place (see
