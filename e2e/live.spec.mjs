@@ -77,6 +77,33 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
     expect(problems).toEqual([]);
   });
 
+  test('waiting calibration (?calibrate-wait=1.5): the mouth stays closed through the first word, then follows', async ({ page }) => {
+    const problems = watchConsole(page);
+    await startMicrophone(page, '?calibrate-wait=1.5');
+    // An engine without the waiting calibration refuses the switch with a message, not silently.
+    await expect.poll(() => page.evaluate(() => window.lipsync.liveFaces.length + window.lipsync.errors.length), { timeout: 10_000 }).toBeGreaterThan(0);
+    expect(await page.evaluate(() => window.lipsync.errors), 'the engine must take waitForCalibration').toEqual([]);
+    const run = await record(page, 4);
+    const { onset, end, during } = firstWord(run);
+    // The paper's calibration: one closed shape, `source` silence, until the period is over.
+    const waiting = run.faces.filter((f) => f.streamTime < 1.4);
+    const held = waiting[0].lipHeight;
+    const widestDuring = Math.max(...during.map((d) => d.lipHeight));
+    const after = run.drawn.filter((d) => d.streamTime > 1.6);
+    const widestAfter = Math.max(...after.map((d) => d.lipHeight));
+    console.log(`waiting: word ${onset.toFixed(2)}-${end.toFixed(2)} s, held lip height ${held.toFixed(4)} (the model's closed mouth ${run.closed.toFixed(4)}), widest drawn in the word ${widestDuring.toFixed(4)}, after the calibration ${widestAfter.toFixed(3)}`);
+    expect(waiting.length).toBeGreaterThan(100);
+    expect(waiting.every((f) => f.source === 'silence' && f.lipHeight === held)).toBe(true);
+    expect(held).toBeLessThan(run.closed + 0.05);
+    expect(widestDuring).toBeLessThan(held + 1e-3);
+    // Then the face follows the speech.
+    expect(widestAfter).toBeGreaterThan(held + OPEN_BY);
+    expect(run.texts.some((t) => /the mouth stays closed until it is done/.test(t))).toBe(true);
+    expect(run.texts).toContain('Calibrated.');
+    expect(run.errors).toEqual([]);
+    expect(problems).toEqual([]);
+  });
+
   test('a new AudioContext at another sample rate between sessions keeps working', async ({ page }) => {
     test.setTimeout(90_000);
     const problems = watchConsole(page);
@@ -91,6 +118,16 @@ test.describe('a speech file whose first word begins 0.3 s in', () => {
       expect(gaps).toEqual([]);
       expect(Math.abs((finals.length - 1) / seconds - 25)).toBeLessThan(1);
       expect(widest).toBeGreaterThan(run.closed + OPEN_BY);
+      // Closed where the microphone is quiet: frames with 150 ms of levels below -50 dBFS around them.
+      const quiet = run.drawn.filter((d) => {
+        const k = Math.round(d.streamTime * 100);
+        const around = run.levels.slice(Math.max(0, k - 15), k + 1);
+        return around.length === 16 && around.every((rms) => rms === 0 || 20 * Math.log10(rms) < -50);
+      });
+      const widestQuiet = Math.max(...quiet.map((d) => d.lipHeight));
+      console.log(`${label}: ${quiet.length} drawn frames in quiet stretches, widest ${widestQuiet.toFixed(3)}`);
+      expect(quiet.length).toBeGreaterThan(10);
+      expect(widestQuiet).toBeLessThan(run.closed + 0.03);
       expect(run.errors).toEqual([]);
       return run;
     };
@@ -138,9 +175,64 @@ test('the live track draws each face at the centre of its 40 ms, interpolates, e
 
 test('a URL parameter the page cannot use is named, and the defaults are used', async ({ page }) => {
   await page.goto('/?ahead=fast&calibrate=-1');
-  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected a number from 0 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
+  await expect(page.locator('#status')).toHaveText(/URL parameter calibrate=-1 ignored: expected 0 \(adapt continuously\) or a number of seconds from 0\.1 to 30; URL parameter ahead=fast ignored: expected a number from 0 to 0\.1\./, { timeout: 20_000 });
   await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
   await page.getByRole('button', { name: 'Start microphone' }).click();
   // The default calibration (3 s) is in use.
   await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
+});
+
+test('calibration parameters the engine cannot take are named, and the default calibration is used', async ({ page }) => {
+  const cases = [
+    ['?calibrate=0.05', 'URL parameter calibrate=0.05 ignored: expected 0 (adapt continuously) or a number of seconds from 0.1 to 30'],
+    ['?calibrate-wait=0', 'URL parameter calibrate-wait=0 ignored: expected a number of seconds from 0.1 to 30'],
+    ['?calibrate-wait=soon', 'URL parameter calibrate-wait=soon ignored: expected a number of seconds from 0.1 to 30'],
+    ['?calibrate=2&calibrate-wait=2', 'URL parameters calibrate and calibrate-wait ignored: give one of them'],
+  ];
+  for (const [query, message] of cases) {
+    await page.goto(`/${query}`);
+    await expect(page.locator('#status'), query).toContainText(message, { timeout: 20_000 });
+    await expect(page.locator('#status')).toHaveAttribute('data-kind', 'error');
+  }
+  await page.getByRole('button', { name: 'Start microphone' }).click();
+  await expect(page.locator('#status')).toHaveText(/Listening.*about 3 s to calibrate/);
+  await expect(page.locator('#calibration-result')).toHaveText(/the face already follows you/);
+});
+
+test('createLipSync and reset() refuse calibration options the engine cannot take, with the reason', async ({ page }) => {
+  await page.goto('/');
+  await expect(page.locator('#status')).toHaveText(/Ready/, { timeout: 20_000 });
+  const got = await page.evaluate(async () => {
+    const { createLipSync } = await import('/lipsync.js');
+    const context = new AudioContext();
+    const attempt = (options) => createLipSync(context, { model: null, ...options }).then(() => 'resolved', (err) => `${err.name}: ${err.message}`);
+    const out = {
+      negative: await attempt({ calibrateSeconds: -1 }),
+      tiny: await attempt({ calibrateSeconds: 0.05 }),
+      nan: await attempt({ calibrateSeconds: NaN }),
+      long: await attempt({ calibrateSeconds: 601 }),
+      waitWithoutCalibration: await attempt({ waitForCalibration: true }),
+      waitNotBoolean: await attempt({ calibrateSeconds: 3, waitForCalibration: 'yes' }),
+    };
+    const node = await createLipSync(context, { model: null });
+    try {
+      node.reset({ calibrateSeconds: 0.01 });
+      out.reset = 'accepted';
+    } catch (err) {
+      out.reset = `${err.name}: ${err.message}`;
+    }
+    out.epochAfterRefusedReset = node.epoch;
+    await context.close();
+    return out;
+  });
+  const range = 'calibrateSeconds must be 0 (adapt continuously) or 0.1 to 600 seconds';
+  expect(got.negative).toBe(`RangeError: createLipSync: ${range}, not -1`);
+  expect(got.tiny).toBe(`RangeError: createLipSync: ${range}, not 0.05`);
+  expect(got.nan).toBe(`RangeError: createLipSync: ${range}, not NaN`);
+  expect(got.long).toBe(`RangeError: createLipSync: ${range}, not 601`);
+  expect(got.waitWithoutCalibration).toBe('RangeError: createLipSync: waitForCalibration needs calibrateSeconds > 0 (with 0 the means adapt and there is nothing to wait for)');
+  expect(got.waitNotBoolean).toBe('TypeError: createLipSync: waitForCalibration must be true or false, not "yes"');
+  expect(got.reset).toBe(`RangeError: reset: ${range}, not 0.01`);
+  // A refused reset changes nothing: the stream goes on.
+  expect(got.epochAfterRefusedReset).toBe(0);
 });
