@@ -33,6 +33,7 @@ mod native {
         Normalisation::Fixed {
             means: [0.0; 13],
             threshold: -9.0,
+            scales: [1.0; 13],
         }
     }
 

@@ -15,6 +15,7 @@ fn push_finish_and_reset_allocate_nothing() {
         Normalisation::Fixed {
             means: [0.0; 13],
             threshold: -9.0,
+            scales: [1.0; 13],
         },
         Normalisation::Calibrate { seconds: 1.0 },
         Normalisation::Adaptive {

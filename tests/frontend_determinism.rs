@@ -1,18 +1,27 @@
-//! Native half of the native-equals-wasm check: the fingerprint of fixed synthetic inputs must
-//! equal, bit for bit, the committed fixture that tests/wasm_frontend.rs checks in the browser.
-//! Regenerate the fixture (only after an intended change of the numbers) with
+//! Native half of the native-equals-wasm check: the fingerprints of fixed synthetic inputs must
+//! equal, bit for bit, the committed fixtures that tests/wasm_frontend.rs checks in the browser.
+//! Regenerate the fixtures (only after an intended change of the numbers) with
 //! `LIPSYNC_BLESS_FRONTEND=1 cargo test --test frontend_determinism`.
 #![cfg(not(target_arch = "wasm32"))]
 
 use std::path::PathBuf;
 
-use lipsync_hmm::features::synthetic::fingerprint;
+use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance};
 
 #[test]
 fn native_features_equal_the_committed_fixture_bit_for_bit() {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/frontend/fingerprint.bin");
-    let values = fingerprint();
+    check_fixture("fingerprint.bin", &fingerprint());
+}
+
+#[test]
+fn native_variance_normalised_features_equal_the_committed_fixture_bit_for_bit() {
+    check_fixture("fingerprint_variance.bin", &fingerprint_variance());
+}
+
+fn check_fixture(name: &str, values: &[f32]) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/frontend")
+        .join(name);
     let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
     if std::env::var_os("LIPSYNC_BLESS_FRONTEND").is_some() {
         std::fs::write(&path, &bytes).expect("write fixture");
@@ -29,7 +38,7 @@ fn native_features_equal_the_committed_fixture_bit_for_bit() {
     );
     let first_difference = fixture
         .chunks_exact(4)
-        .zip(&values)
+        .zip(values)
         .position(|(stored, v)| stored != v.to_le_bytes());
     if let Some(i) = first_difference {
         let stored = f32::from_le_bytes([

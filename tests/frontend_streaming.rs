@@ -1,5 +1,5 @@
-//! Streaming front end: equals batch for any block sizes, calibration and adaptive modes,
-//! robustness against bad samples.
+//! Streaming front end: equals batch for any block sizes, calibration and adaptive modes, with
+//! and without variance normalisation, robustness against bad samples.
 #![cfg(not(target_arch = "wasm32"))]
 
 use std::collections::HashMap;
@@ -7,8 +7,9 @@ use std::sync::{Mutex, OnceLock};
 
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::features::{
-    analyse, compute_means, expand, raw_frames, silence_threshold, subtract, Analysis,
-    FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
+    analyse, compute_means, compute_spread, expand, normalise, raw_frames, scales_for,
+    silence_threshold, subtract, Analysis, FrontEndConfig, Normalisation, StreamFrame,
+    StreamPriors, StreamingFrontEnd,
 };
 use proptest::prelude::*;
 
@@ -85,7 +86,7 @@ proptest! {
     ) {
         let rate = RATES[rate_index];
         let (samples, analysis) = batch(rate, causal);
-        let norm = Normalisation::Fixed { means: analysis.means, threshold: analysis.threshold };
+        let norm = Normalisation::fixed_from(&analysis);
         let mut front = StreamingFrontEnd::new(rate, &config(causal), norm).expect("front end");
         let frames = stream(&mut front, &samples, &blocks, true);
         assert_equals_batch(&frames, &analysis);
@@ -96,10 +97,7 @@ proptest! {
 fn worklet_quanta_and_single_samples_equal_batch() {
     for &rate in &[22_050, 48_000] {
         let (samples, analysis) = batch(rate, false);
-        let norm = Normalisation::Fixed {
-            means: analysis.means,
-            threshold: analysis.threshold,
-        };
+        let norm = Normalisation::fixed_from(&analysis);
         let mut front = StreamingFrontEnd::new(rate, &config(false), norm).expect("front end");
         for blocks in [[128usize].as_slice(), &[1], &[4096]] {
             let frames = stream(&mut front, &samples, blocks, true);
@@ -116,6 +114,7 @@ fn frames_arrive_with_the_stated_lookahead() {
         let norm = Normalisation::Fixed {
             means: [0.0; 13],
             threshold: 0.0,
+            scales: [1.0; 13],
         };
         let mut front = StreamingFrontEnd::new(rate, &config(causal), norm).expect("front end");
         let lookahead = front.lookahead_frames() as u64;
@@ -325,10 +324,7 @@ fn rejects_bad_rates_and_configs() {
 fn grouped_emission_skips_the_lookahead_and_keeps_the_first_frames_exact() {
     let rate = 48_000;
     let (samples, analysis) = batch(rate, false);
-    let norm = Normalisation::Fixed {
-        means: analysis.means,
-        threshold: analysis.threshold,
-    };
+    let norm = Normalisation::fixed_from(&analysis);
     let mut front = StreamingFrontEnd::new(rate, &config(false), norm).expect("front end");
     front.set_emit_groups(4);
     // 1 s: frames up to 98 have complete windows; groups end at frames 3, 7, ..., 95, so 96
@@ -380,4 +376,127 @@ fn grouped_emission_skips_the_lookahead_and_keeps_the_first_frames_exact() {
     front.set_emit_groups(1);
     let frames = stream(&mut front, &samples, &[128], true);
     assert_equals_batch(&frames, &analysis);
+}
+
+fn variance_config() -> FrontEndConfig {
+    FrontEndConfig {
+        normalise_variance: true,
+        ..FrontEndConfig::default()
+    }
+}
+
+#[test]
+fn variance_normalised_streaming_equals_batch_with_the_batch_normalisation() {
+    for &rate in &[16_000, 44_100] {
+        let samples = speech_like(rate, SECONDS, 7);
+        let analysis = analyse(&samples, rate, &variance_config()).expect("analysis");
+        assert!(
+            analysis.scales.iter().all(|&s| s != 1.0),
+            "variance normalisation scales every dimension"
+        );
+        let plain = analyse(&samples, rate, &FrontEndConfig::default()).expect("analysis");
+        assert_eq!(plain.scales, [1.0; 13]);
+        assert_eq!(plain.spread, analysis.spread);
+        // Voiced frames come out with unit variance in every static dimension.
+        let voiced: Vec<_> = (0..analysis.features.len())
+            .filter(|&k| analysis.voiced[k])
+            .collect();
+        for (d, at) in [(0usize, 0usize), (1, 3), (12, 14)] {
+            let var = voiced
+                .iter()
+                .map(|&k| analysis.features[k][at].powi(2))
+                .sum::<f32>()
+                / voiced.len() as f32;
+            assert!((var - 1.0).abs() < 1e-3, "dimension {d}: variance {var}");
+        }
+        let norm = Normalisation::fixed_from(&analysis);
+        let mut front = StreamingFrontEnd::new(rate, &variance_config(), norm).expect("front end");
+        for blocks in [[128usize].as_slice(), &[1], &[4096, 7, 333]] {
+            let frames = stream(&mut front, &samples, blocks, true);
+            assert_equals_batch(&frames, &analysis);
+        }
+    }
+}
+
+#[test]
+fn variance_calibration_uses_the_first_seconds_exactly_like_batch() {
+    let rate = 22_050;
+    let cfg = variance_config();
+    let samples = speech_like(rate, 4.0, 11);
+    let calibration_frames = 200;
+    let mut front = StreamingFrontEnd::new(rate, &cfg, Normalisation::Calibrate { seconds: 2.0 })
+        .expect("front end");
+    let frames = stream(&mut front, &samples, &[128], false);
+    // Batch analysis of the calibration's 2 s gives the same numbers.
+    let raw = raw_frames(&samples, rate, &cfg).expect("batch");
+    let calibration = &raw[..calibration_frames];
+    let energies: Vec<f32> = calibration.iter().map(|f| f[0]).collect();
+    let threshold = silence_threshold(&energies, &cfg);
+    let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
+    let means = compute_means(calibration, &voiced, cfg.mean_scope);
+    let spread = compute_spread(calibration, &voiced, cfg.mean_scope, &means);
+    assert_eq!(front.means(), means);
+    assert_eq!(front.scales(), scales_for(&spread, true));
+    let normalised: Vec<_> = raw
+        .iter()
+        .map(|f| normalise(f, &means, &front.scales()))
+        .collect();
+    let expected = expand(&normalised, &cfg);
+    for f in frames
+        .iter()
+        .filter(|f| f.index as usize >= calibration_frames)
+    {
+        assert_eq!(f.features, expected[f.index as usize], "frame {}", f.index);
+    }
+}
+
+#[test]
+fn adaptive_variance_normalisation_converges_to_the_batch_one() {
+    // A stream with priors (those of another signal), 20 s: once the stream's own frames
+    // outweigh the priors its scales are the batch analysis's within the tolerance an
+    // exponential average with a 3 s time constant allows on speech.
+    let rate = 16_000;
+    let cfg = variance_config();
+    let samples = speech_like(rate, 20.0, 5);
+    let other = analyse(&speech_like(rate, 4.0, 99), rate, &cfg).expect("analysis");
+    let priors = StreamPriors::from_clips([(other.means, other.threshold, other.spread)]);
+    let batch = analyse(&samples, rate, &cfg).expect("analysis");
+    let norm = Normalisation::Adaptive {
+        time_constant_s: 3.0,
+    };
+    let mut front = StreamingFrontEnd::with_priors(rate, &cfg, norm, priors).expect("front end");
+    let mut frames = Vec::new();
+    let mut worst_scale = 0.0f32;
+    for (i, block) in samples.chunks(128).enumerate() {
+        front.push(block, &mut |f: &StreamFrame| frames.push(*f));
+        // From 10 s on, every 0.5 s.
+        if i * 128 >= 10 * rate as usize && i % 62 == 0 {
+            for (s, b) in front.scales().iter().zip(&batch.scales) {
+                worst_scale = worst_scale.max((s / b - 1.0).abs());
+            }
+        }
+    }
+    let voiced: Vec<_> = frames
+        .iter()
+        .filter(|f| f.index >= 1000 && batch.voiced[f.index as usize])
+        .collect();
+    // Static features of voiced frames, in batch standard-deviation units.
+    let statics = [0usize, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14];
+    let mean_gap = voiced
+        .iter()
+        .map(|f| {
+            statics
+                .iter()
+                .map(|&d| (f.features[d] - batch.features[f.index as usize][d]).abs())
+                .sum::<f32>()
+                / statics.len() as f32
+        })
+        .sum::<f32>()
+        / voiced.len() as f32;
+    println!("adaptive variance normalisation after 10 s: scales within {worst_scale:.3} of batch, statics {mean_gap:.3} sd apart on average");
+    assert!(
+        worst_scale < 0.25,
+        "scales {worst_scale} off the batch ones"
+    );
+    assert!(mean_gap < 0.15, "statics {mean_gap} sd off the batch ones");
 }

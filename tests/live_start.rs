@@ -300,3 +300,75 @@ fn the_command_line_starts_warm_and_keeps_the_waiting_calibration_as_an_option()
     let (ok, text) = synth_cli(&["--realtime", "--calibrate-wait", "0"]);
     assert!(!ok && text.contains("0.1..=600"), "{text}");
 }
+
+#[test]
+fn a_sudden_40_db_level_drop_moves_the_mouth_within_a_second() {
+    let model = model();
+    let (speech, rate) = speech();
+    let clip_ms = speech.len() as f64 / f64::from(rate) * 1000.0;
+    let voice_at = first_voiced_frame_end_ms(&model, &speech, rate);
+    let (reference, _) = lip_range(&live(&model, &speech, rate, realtime::adaptive()), 0.0);
+    // The speech, then the same speech 40 dB quieter, twice (the microphone's gain turned
+    // down, or the speaker stepping back), over a converter's noise floor (white, -90 dB), in
+    // the adaptive mode and after the page's 3 s calibration on the loud speech.
+    let mut input: Vec<f32> = speech
+        .iter()
+        .copied()
+        .chain(speech.iter().map(|x| x * 0.01))
+        .chain(speech.iter().map(|x| x * 0.01))
+        .collect();
+    let mut seed = 0x2545_f491u32;
+    for x in &mut input {
+        seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        // Uniform in [-1, 1) has mean square 1/3: scaled to -90 dB.
+        *x += (seed as f32 / 2_147_483_648.0 - 1.0) * 3f32.sqrt() * 10f32.powf(-4.5);
+    }
+    // The clip ends in 360 ms of silence: those faces must stay closed (after the hangover).
+    let pause_ms = 250.0;
+    for (name, norm) in [
+        ("adaptive", realtime::adaptive()),
+        ("calibrated 3 s", Normalisation::Calibrate { seconds: 3.0 }),
+    ] {
+        let faces = live(&model, &input, rate, norm);
+        let first = faces
+            .iter()
+            .find(|f| f.audio_end_ms > clip_ms + voice_at && voiced(f))
+            .unwrap_or_else(|| panic!("{name}: no voiced face after the drop"));
+        let lag = first.audio_end_ms - (clip_ms + voice_at);
+        let (range, voiced_faces) = lip_range(&faces, 2.0 * clip_ms);
+        let opened_in_pauses = faces
+            .iter()
+            .filter(|f| {
+                [2.0, 3.0].iter().any(|&k| {
+                    f.audio_end_ms > k * clip_ms - pause_ms && f.audio_end_ms <= k * clip_ms
+                })
+            })
+            .filter(|f| voiced(f))
+            .count();
+        println!("40 dB drop, {name}: first voiced face {lag:.0} ms after the quiet speech starts; second quiet copy: lip-height range {range:.3} (alone {reference:.3}), {voiced_faces} voiced faces; {opened_in_pauses} voiced faces in the quiet pauses");
+        assert!(lag <= 1000.0, "{name}: the mouth waits {lag:.0} ms");
+        assert!(
+            voiced_faces >= 20 && range >= 0.5 * reference,
+            "{name}: {voiced_faces} voiced faces, lip-height range {range} in the quiet speech"
+        );
+        assert_eq!(
+            opened_in_pauses, 0,
+            "{name}: the quiet pauses open the mouth"
+        );
+    }
+}
+/// Lip-height range and number of voiced faces from `from_ms` on.
+fn lip_range(faces: &[LiveFace], from_ms: f64) -> (f32, usize) {
+    let h: Vec<f32> = faces
+        .iter()
+        .filter(|f| f.audio_end_ms >= from_ms)
+        .map(|f| f.face.shape.lip_height())
+        .collect();
+    let max = h.iter().copied().fold(f32::MIN, f32::max);
+    let min = h.iter().copied().fold(f32::MAX, f32::min);
+    let voiced_faces = faces
+        .iter()
+        .filter(|f| f.audio_end_ms >= from_ms && voiced(f))
+        .count();
+    (max - min, voiced_faces)
+}

@@ -39,10 +39,7 @@ fn model() -> &'static Model {
 
 fn fixed_from_batch(model: &Model, samples: &[f32], rate: u32) -> Normalisation {
     let a = analyse(samples, rate, &model.frontend).expect("analyse");
-    Normalisation::Fixed {
-        means: a.means,
-        threshold: a.threshold,
-    }
+    Normalisation::fixed_from(&a)
 }
 
 fn live_faces(

@@ -522,23 +522,32 @@ fn the_streaming_refiner_equals_the_refiner_over_the_whole_track() {
 }
 
 #[test]
-fn version_1_and_2_model_files_still_load() {
+fn version_1_to_3_model_files_still_load() {
     let f = fixture();
     assert_eq!(f.model.refiners, Default::default());
     assert!(
         f.model.priors.is_some(),
         "training computes the stream priors"
     );
-    // Older files lack the newest fields: version 2 the priors and the provisional faces (two
-    // `None`s, two zero bytes at the end), version 1 the refiners as well (two more).
+    // Older files lack the newest fields: version 3 the front end's variance switch (one byte,
+    // found as the only one that changes when it is switched on), version 2 also the priors and
+    // the provisional faces (two `None`s, two zero bytes at the end), version 1 the refiners as
+    // well (two more).
     let mut old = f.model.clone();
     old.priors = None;
     old.provisional = None;
     let b = to_bytes(&old, true).unwrap();
+    let mut switched = old.clone();
+    switched.frontend.normalise_variance = true;
+    let on = to_bytes(&switched, true).unwrap();
+    let differing: Vec<usize> = (10..b.len() - 4).filter(|&i| b[i] != on[i]).collect();
+    assert_eq!(differing.len(), 1, "one byte holds the switch");
     let len = u32::from_le_bytes([b[6], b[7], b[8], b[9]]) as usize;
     assert_eq!(&b[10 + len - 4..10 + len], &[0, 0, 0, 0]);
-    for (version, missing) in [(1u16, 4), (2, 2)] {
-        let payload = &b[10..10 + len - missing];
+    let mut v3_payload = b[10..10 + len].to_vec();
+    v3_payload.remove(differing[0] - 10);
+    for (version, missing) in [(1u16, 4), (2, 2), (3, 0)] {
+        let payload = &v3_payload[..v3_payload.len() - missing];
         let mut file = Vec::new();
         file.extend_from_slice(&b[..4]);
         file.extend_from_slice(&version.to_le_bytes());
@@ -551,8 +560,35 @@ fn version_1_and_2_model_files_still_load() {
             "version {version}"
         );
     }
-    // And the current version keeps the priors.
+    // The current version keeps the priors, with their variances.
     assert_eq!(from_bytes(&f.bytes).unwrap().priors, f.model.priors);
+    // The committed default model is a version-3 file: it loads without variance
+    // normalisation, its priors' variances read as ones (unused).
+    let default = include_bytes!("../models/default.lsm");
+    assert_eq!(u16::from_le_bytes([default[4], default[5]]), 3);
+    let model = from_bytes(default).expect("the version-3 default model loads");
+    assert!(!model.frontend.normalise_variance);
+    assert_eq!(model.priors.expect("priors").variances, [1.0; 13]);
+}
+
+#[test]
+fn a_variance_normalised_model_trains_and_round_trips() {
+    let f = fixture();
+    let corpus = open_corpus(&f.dir).unwrap();
+    let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
+    let mut s = settings();
+    s.frontend.normalise_variance = true;
+    let (model, _) = train(&clips, "synthetic", &s, &SilentProgress).unwrap();
+    assert!(model.frontend.normalise_variance);
+    let priors = model.priors.clone().expect("priors");
+    // The clips' voiced spread of log energy and c1, not the placeholder ones.
+    assert!(
+        priors.variances.iter().all(|&v| v > 0.0 && v != 1.0),
+        "{priors:?}"
+    );
+    let bytes = to_bytes(&model, false).unwrap();
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), FORMAT_VERSION);
+    assert_eq!(from_bytes(&bytes).unwrap(), model);
 }
 
 #[test]

@@ -1,9 +1,9 @@
 //! Wasm half of the native-equals-wasm check (run with
-//! `wasm-pack test --headless --chrome -- --test wasm_frontend`): the fingerprint computed in the
-//! browser equals the fixture that the native test suite checks, bit for bit.
+//! `wasm-pack test --headless --chrome -- --test wasm_frontend`): the fingerprints computed in
+//! the browser equal the fixtures that the native test suite checks, bit for bit.
 #![cfg(target_arch = "wasm32")]
 
-use lipsync_hmm::features::synthetic::fingerprint;
+use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance};
 use lipsync_hmm::features::{
     analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
 };
@@ -15,6 +15,7 @@ use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
 wasm_bindgen_test_configure!(run_in_browser);
 
 const FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint.bin");
+const VARIANCE_FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint_variance.bin");
 
 #[wasm_bindgen_test]
 fn wasm_features_equal_the_native_fixture_bit_for_bit() {
@@ -26,15 +27,21 @@ fn wasm_features_equal_the_native_fixture_bit_for_bit() {
 }
 
 #[wasm_bindgen_test]
+fn wasm_variance_normalised_features_equal_the_native_fixture_bit_for_bit() {
+    fixture_bits::assert_same_bits(
+        "fingerprint with variance normalisation",
+        &fixture_bits::fixture_values(VARIANCE_FIXTURE),
+        &fingerprint_variance(),
+    );
+}
+
+#[wasm_bindgen_test]
 fn wasm_streaming_in_worklet_quanta_equals_batch() {
     let cfg = FrontEndConfig::default();
     let rate = 44_100;
     let samples = lipsync_hmm::features::synthetic::speech_like(rate, 1.0, 77);
     let analysis = analyse(&samples, rate, &cfg).expect("analysis");
-    let norm = Normalisation::Fixed {
-        means: analysis.means,
-        threshold: analysis.threshold,
-    };
+    let norm = Normalisation::fixed_from(&analysis);
     let mut front = StreamingFrontEnd::new(rate, &cfg, norm).expect("front end");
     let mut frames = Vec::new();
     let mut sink = |f: &StreamFrame| frames.push(f.features);

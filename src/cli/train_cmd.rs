@@ -62,6 +62,10 @@ pub struct TrainArgs {
     /// Seed of the augmentation (with --augment or the settings file's `augment`).
     #[arg(long)]
     augment_seed: Option<u64>,
+    /// Front end: divide the features by their per-stream standard deviations as well as
+    /// subtracting their means (cepstral mean and variance normalisation; model format 4).
+    #[arg(long)]
+    normalise_variance: bool,
     /// Do not fit the refiners (the paper's model has none).
     #[arg(long)]
     no_refine: bool,
@@ -140,6 +144,9 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
                 .into(),
         )),
+    }
+    if args.normalise_variance {
+        s.frontend.normalise_variance = true;
     }
     if args.no_refine {
         s.refine = None;

@@ -236,6 +236,7 @@ mod tests {
             nose: None,
             means: [0.0; 13],
             threshold: 0.0,
+            spread: [1.0; 13],
             any_voiced: true,
         }
     }

@@ -443,8 +443,5 @@ fn calibration_from(
             source,
         }
     })?;
-    Ok(Normalisation::Fixed {
-        means: a.means,
-        threshold: a.threshold,
-    })
+    Ok(Normalisation::fixed_from(&a))
 }

@@ -4,7 +4,7 @@ use super::analyser::FrameAnalyser;
 use super::config::FrontEndConfig;
 use super::deltas::expand;
 use super::error::FeatureError;
-use super::normalise::{compute_means, subtract};
+use super::normalise::{compute_means, compute_spread, normalise, scales_for};
 use super::silence::silence_threshold;
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame};
@@ -22,6 +22,12 @@ pub struct Analysis {
     pub threshold: f32,
     /// The means that were subtracted (`[log_energy, c1..c12]`).
     pub means: RawFrame,
+    /// Standard deviations about `means` over the same frames (at least
+    /// [`MIN_SPREAD`](super::MIN_SPREAD)); computed whether or not they are applied.
+    pub spread: RawFrame,
+    /// What the mean-free features were multiplied by: `1 / spread` with
+    /// [`FrontEndConfig::normalise_variance`], else ones.
+    pub scales: RawFrame,
 }
 
 /// Raw frames of `samples` (mono, any rate in 8..=192 kHz). Windows reaching outside the input
@@ -60,7 +66,7 @@ fn fill_window(window: &mut [f32], samples: &[f32], start: i64) {
 }
 
 /// Offline front end: raw frames, silence threshold from their energy histogram, voiced mask,
-/// means over `cfg.mean_scope`, and the normalised 27-D features.
+/// means (and spread) over `cfg.mean_scope`, and the normalised 27-D features.
 pub fn analyse(
     samples: &[f32],
     sample_rate: u32,
@@ -71,7 +77,9 @@ pub fn analyse(
     let threshold = silence_threshold(&energies, cfg);
     let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
     let means = compute_means(&raw, &voiced, cfg.mean_scope);
-    let normalised: Vec<RawFrame> = raw.iter().map(|f| subtract(f, &means)).collect();
+    let spread = compute_spread(&raw, &voiced, cfg.mean_scope, &means);
+    let scales = scales_for(&spread, cfg.normalise_variance);
+    let normalised: Vec<RawFrame> = raw.iter().map(|f| normalise(f, &means, &scales)).collect();
     let features = expand(&normalised, cfg);
     Ok(Analysis {
         raw,
@@ -79,5 +87,7 @@ pub fn analyse(
         voiced,
         threshold,
         means,
+        spread,
+        scales,
     })
 }

@@ -92,6 +92,11 @@ pub struct FrontEndConfig {
     pub causal_deltas: bool,
     /// Frames the mean normalisation averages over.
     pub mean_scope: MeanScope,
+    /// Beyond the paper: also divide each of the 13 static features by its standard deviation
+    /// over the same frames as the means (cepstral mean and variance normalisation, per stream),
+    /// so a speaker or channel that spreads the cepstra wider or narrower than the training
+    /// speaker reaches the codebooks at the training spread. See `docs/frontend.md`.
+    pub normalise_variance: bool,
     /// Silence detector settings.
     pub silence: SilenceConfig,
     /// Subtract each frame's window-weighted mean before the FFT, so a DC offset (cheap
@@ -114,6 +119,7 @@ impl Default for FrontEndConfig {
             delta_window: 2,
             causal_deltas: false,
             mean_scope: MeanScope::VoicedFrames,
+            normalise_variance: false,
             silence: SilenceConfig::default(),
             remove_dc: true,
         }

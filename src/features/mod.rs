@@ -28,7 +28,10 @@ pub use config::{FrontEndConfig, MeanScope, SilenceConfig, PRE_EMPHASIS_REFERENC
 pub use deltas::{expand, DeltaKernel};
 pub use error::{FeatureError, MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
 pub use filterbank::{hz_to_mel, mel_to_hz};
-pub use normalise::{compute_means, subtract, Normalisation, CALIBRATION_SECONDS};
+pub use normalise::{
+    compute_means, compute_spread, normalise, scales_for, subtract, Normalisation,
+    CALIBRATION_SECONDS, MIN_SPREAD,
+};
 pub use priors::{StreamPriors, DEFAULT_PRIOR_WEIGHT_FRAMES};
 pub use silence::{
     db_to_log_energy, log_energy_to_db, silence_threshold, EnergyHistogram, FadingHistogram,

@@ -167,6 +167,35 @@ fn threshold_from_smoothed(
     floor_db: f32,
     lone: LoneMode,
 ) -> f32 {
+    match modes_of_smoothed(h, occupied, s, floor_db) {
+        Modes::None => s.lone_mode_speech_db,
+        Modes::Two { threshold_db, .. } => threshold_db,
+        Modes::Lone(primary_db)
+            if lone == LoneMode::ByLevel && primary_db >= s.lone_mode_speech_db =>
+        {
+            primary_db - 0.5 * s.lone_mode_gap_db
+        }
+        Modes::Lone(primary_db) => primary_db + 0.5 * s.lone_mode_gap_db,
+    }
+}
+
+/// What a smoothed histogram holds.
+enum Modes {
+    /// Nothing counted.
+    None,
+    /// One mode, at this level (dB).
+    Lone(f32),
+    /// Two well-separated modes: the threshold between them and the louder one's level (dB).
+    Two { threshold_db: f32, upper_db: f32 },
+}
+
+/// The modes of a smoothed histogram `h`, as [`threshold_from_smoothed`] reads them.
+fn modes_of_smoothed(
+    h: &[f32],
+    occupied: core::ops::Range<usize>,
+    s: &SilenceConfig,
+    floor_db: f32,
+) -> Modes {
     let Some((primary, primary_height)) = h[occupied.clone()].iter().copied().enumerate().fold(
         None,
         |best: Option<(usize, f32)>, (i, v)| match best {
@@ -175,7 +204,7 @@ fn threshold_from_smoothed(
             _ => best,
         },
     ) else {
-        return s.lone_mode_speech_db;
+        return Modes::None;
     };
     let primary = primary + occupied.start;
 
@@ -206,11 +235,14 @@ fn threshold_from_smoothed(
 
     let primary_db = peak_db(h, primary, s.bin_db, floor_db);
     match secondary {
-        Some((i, _)) => 0.5 * (primary_db + peak_db(h, i, s.bin_db, floor_db)),
-        None if lone == LoneMode::ByLevel && primary_db >= s.lone_mode_speech_db => {
-            primary_db - 0.5 * s.lone_mode_gap_db
+        Some((i, _)) => {
+            let secondary_db = peak_db(h, i, s.bin_db, floor_db);
+            Modes::Two {
+                threshold_db: 0.5 * (primary_db + secondary_db),
+                upper_db: primary_db.max(secondary_db),
+            }
         }
-        None => primary_db + 0.5 * s.lone_mode_gap_db,
+        None => Modes::Lone(primary_db),
     }
 }
 
@@ -331,19 +363,51 @@ impl FadingHistogram {
 
     /// The silence threshold for the frames counted so far, in log-energy units.
     pub fn threshold(&self) -> f32 {
-        // With a zero peak fraction, empty bins can count as peaks: scan them all then.
-        let scan = if self.settings.min_peak_fraction > 0.0 {
-            self.occupied.clone()
-        } else {
-            0..self.smoothed.len()
-        };
         db_to_log_energy(threshold_from_smoothed(
             &self.smoothed,
-            scan,
+            self.scan(),
             &self.settings,
             self.floor_db,
             self.lone,
         ))
+    }
+
+    /// The threshold between two well-separated modes and the level of the louder one
+    /// (log-energy units), or `None` while the frames counted form one mode or none: what the
+    /// histogram says on its own, without the lone-mode rules.
+    pub fn two_modes(&self) -> Option<(f32, f32)> {
+        match modes_of_smoothed(&self.smoothed, self.scan(), &self.settings, self.floor_db) {
+            Modes::Two {
+                threshold_db,
+                upper_db,
+            } => Some((db_to_log_energy(threshold_db), db_to_log_energy(upper_db))),
+            Modes::Lone(_) | Modes::None => None,
+        }
+    }
+
+    /// Becomes a copy of `other` (a histogram of the same front end, so of the same size)
+    /// without its counts at or above `below` (log-energy units), allocating nothing.
+    pub(crate) fn copy_below(&mut self, other: &FadingHistogram, below: f32) {
+        let offset = (log_energy_to_db(below) - self.floor_db) / self.settings.bin_db;
+        let cut = if offset.is_nan() || offset < 0.0 {
+            0
+        } else {
+            (offset as usize).min(self.smoothed.len())
+        };
+        self.smoothed[..cut].copy_from_slice(&other.smoothed[..cut]);
+        self.smoothed[cut..].fill(0.0);
+        self.pending = other.pending;
+        self.occupied = other.occupied.start.min(cut)..other.occupied.end.min(cut);
+    }
+
+    /// Bins peak picking looks at. With a zero peak fraction, empty bins can count as peaks:
+    /// scan them all then.
+    fn scan(&self) -> core::ops::Range<usize> {
+        if self.settings.min_peak_fraction > 0.0 {
+            self.occupied.clone()
+        } else {
+            0..self.smoothed.len()
+        }
     }
 }
 

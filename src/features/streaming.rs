@@ -10,14 +10,26 @@ use super::analyser::FrameAnalyser;
 use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
-use super::normalise::{compute_means_with_threshold, subtract, Normalisation, RunningMeans};
+use super::normalise::{
+    compute_means_with_threshold, compute_spread_with_threshold, normalise, scales_for,
+    Normalisation, RunningMeans,
+};
 use super::priors::StreamPriors;
-use super::silence::{EnergyHistogram, FadingHistogram, LoneMode};
+use super::silence::{db_to_log_energy, EnergyHistogram, FadingHistogram, LoneMode};
 use super::timing::FrameTiming;
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
 /// Largest group for [`StreamingFrontEnd::set_emit_groups`].
 const MAX_GROUP: usize = 8;
+
+/// Time constant of the histogram of recent frames that notices a sudden change of level.
+const RECENT_SECONDS: f64 = 0.3;
+/// A learnt threshold this far (dB) above the one the recent frames' two modes give, with both
+/// modes under it, is a drop of level (a microphone's gain, a speaker walking off), not speech
+/// getting softer.
+const LEVEL_CHANGE_DB: f32 = 20.0;
+/// Frames between two looks at the recent histogram (the look costs a scan of its bins).
+const LEVEL_CHECK_FRAMES: u64 = 10;
 
 /// One output frame of the streaming front end.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,12 +72,20 @@ struct NormState {
     /// Calibration frames are muted (the paper's waiting calibration).
     waits: bool,
     scope: MeanScope,
+    /// Divide by the standard deviations as well ([`FrontEndConfig::normalise_variance`]).
+    normalise_variance: bool,
     means: RawFrame,
+    /// Factors after the means are subtracted (ones without variance normalisation).
+    scales: RawFrame,
     threshold: f32,
     /// The calibration's histogram (exactly the batch one).
     histogram: EnergyHistogram,
     /// The adaptive mode's fading histogram.
     fading: FadingHistogram,
+    /// The last second or so of frames (adaptive and calibrated modes), to notice a sudden
+    /// drop of level that the learnt threshold would take many seconds to follow.
+    recent: FadingHistogram,
+    recent_decay: f32,
     calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
@@ -109,7 +129,9 @@ impl NormState {
             priors,
             waits: matches!(norm, Normalisation::WaitingCalibration { .. }),
             scope: cfg.mean_scope,
+            normalise_variance: cfg.normalise_variance,
             means: [0.0; RAW_DIMS],
+            scales: [1.0; RAW_DIMS],
             threshold: 0.0,
             histogram: EnergyHistogram::new(cfg),
             fading: {
@@ -119,6 +141,8 @@ impl NormState {
                 }
                 fading
             },
+            recent: FadingHistogram::new(cfg),
+            recent_decay: libm::expf(-1.0 / (RECENT_SECONDS * frames_per_second) as f32),
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -133,6 +157,7 @@ impl NormState {
     fn restart(&mut self) {
         self.histogram.clear();
         self.fading.clear();
+        self.recent.clear();
         self.calibration.clear();
         self.frames_seen = 0;
         self.calibrating_until = match self.mode {
@@ -140,9 +165,14 @@ impl NormState {
             _ => self.warmup_frames,
         };
         match self.initial {
-            Normalisation::Fixed { means, threshold } => {
+            Normalisation::Fixed {
+                means,
+                threshold,
+                scales,
+            } => {
                 self.means = means;
                 self.threshold = threshold;
+                self.scales = scales;
             }
             Normalisation::Calibrate { .. }
             | Normalisation::WaitingCalibration { .. }
@@ -157,6 +187,10 @@ impl NormState {
                 self.means = match &self.priors {
                     Some(p) => p.blend(&[0.0; RAW_DIMS], 0, self.threshold),
                     None => [0.0; RAW_DIMS],
+                };
+                self.scales = match &self.priors {
+                    Some(p) if self.normalise_variance => p.blend_scales(&[0.0; RAW_DIMS], 0),
+                    _ => [1.0; RAW_DIMS],
                 };
                 // Calibration averages plainly; adaptive switches to an exponential average
                 // after its time constant.
@@ -173,8 +207,17 @@ impl NormState {
     fn observe(&mut self, raw: &RawFrame) {
         self.frames_seen += 1;
         let calibration_done = match self.mode {
-            Mode::Fixed | Mode::Calibrated => return,
+            Mode::Fixed => return,
+            Mode::Calibrated => {
+                self.count_recent(raw);
+                if let Some(shift) = self.level_change() {
+                    self.threshold += shift;
+                    self.means[0] += shift;
+                }
+                return;
+            }
             Mode::Calibrate { frames } => {
+                self.count_recent(raw);
                 self.calibration.push(*raw);
                 self.calibration.len() >= frames
             }
@@ -182,6 +225,15 @@ impl NormState {
                 self.fading.decay(decay);
                 self.fading.add(raw[0]);
                 self.threshold = self.fading.threshold();
+                self.count_recent(raw);
+                if let Some(shift) = self.level_change() {
+                    // Start over from what the recent frames say, without what is left of the
+                    // louder level in them; the energy the running means have learnt moves
+                    // with the level (the cepstra do not depend on it).
+                    self.fading.copy_below(&self.recent, self.threshold);
+                    self.threshold = self.fading.threshold();
+                    self.running.shift(0, shift);
+                }
                 self.track_provisional(raw);
                 return;
             }
@@ -200,9 +252,30 @@ impl NormState {
         }
     }
 
+    fn count_recent(&mut self, raw: &RawFrame) {
+        self.recent.decay(self.recent_decay);
+        self.recent.add(raw[0]);
+    }
+
+    /// Every few frames, looks for a sudden drop of level: the recent frames form two modes
+    /// (speech and pauses) that both lie under the learnt threshold, and the threshold between
+    /// them is [`LEVEL_CHANGE_DB`] or more below it. Returns the shift of the threshold
+    /// (log-energy units, negative). Speech that merely got softer keeps its louder mode above
+    /// the threshold; a pause or digital silence has one mode or none; a rise of level needs
+    /// no help (the louder frames are voiced and the learnt statistics follow them).
+    fn level_change(&self) -> Option<f32> {
+        if self.frames_seen % LEVEL_CHECK_FRAMES != 0 {
+            return None;
+        }
+        let (recent, upper) = self.recent.two_modes()?;
+        let shift = recent - self.threshold;
+        (upper < self.threshold && shift <= -db_to_log_energy(LEVEL_CHANGE_DB)).then_some(shift)
+    }
+
     /// Updates the running means with `raw` (against the threshold just updated) and the
-    /// provisional means: the running ones, blended with the priors when there are priors.
-    /// Without priors the first frame is taken whatever it is, so that there are means at all.
+    /// provisional means and scales: the running ones, blended with the priors when there are
+    /// priors. Without priors the first frame is taken whatever it is, so that there are means
+    /// at all, and the scales wait for a second frame.
     fn track_provisional(&mut self, raw: &RawFrame) {
         let in_scope = self.scope == MeanScope::AllFrames || raw[0] >= self.threshold;
         match &self.priors {
@@ -211,11 +284,18 @@ impl NormState {
                     self.running.update(raw);
                 }
                 self.means = p.blend(&self.running.means(), self.running.count(), self.threshold);
+                if self.normalise_variance {
+                    self.scales = p.blend_scales(&self.running.variances(), self.running.count());
+                }
             }
             None => {
                 if in_scope || self.running.count() == 0 {
                     self.running.update(raw);
                     self.means = self.running.means();
+                    if self.normalise_variance && self.running.count() >= 2 {
+                        let spread = self.running.variances().map(libm::sqrtf);
+                        self.scales = scales_for(&spread, true);
+                    }
                 }
             }
         }
@@ -227,6 +307,13 @@ impl NormState {
             self.threshold = self.histogram.threshold();
             self.means =
                 compute_means_with_threshold(&self.calibration, self.threshold, self.scope);
+            let spread = compute_spread_with_threshold(
+                &self.calibration,
+                self.threshold,
+                self.scope,
+                &self.means,
+            );
+            self.scales = scales_for(&spread, self.normalise_variance);
             self.mode = Mode::Calibrated;
         }
     }
@@ -433,6 +520,12 @@ impl StreamingFrontEnd {
         self.norm.means
     }
 
+    /// The factors the mean-free features are currently multiplied by (ones without variance
+    /// normalisation).
+    pub fn scales(&self) -> RawFrame {
+        self.norm.scales
+    }
+
     /// The current silence threshold on log energy.
     pub fn threshold(&self) -> f32 {
         self.norm.threshold
@@ -519,7 +612,11 @@ impl StreamingFrontEnd {
         let back = self.kernel.static_index() as u64;
         for (i, slot) in self.delta_window.iter_mut().enumerate() {
             let source = (index + i as u64).saturating_sub(back).min(last);
-            *slot = subtract(&self.frames[(source % slots) as usize], &self.norm.means);
+            *slot = normalise(
+                &self.frames[(source % slots) as usize],
+                &self.norm.means,
+                &self.norm.scales,
+            );
         }
         let log_energy = self.frames[(index % slots) as usize][0];
         StreamFrame {

@@ -238,3 +238,54 @@ pub fn fingerprint() -> Vec<f32> {
     }
     out
 }
+
+/// Feature values of fixed synthetic inputs with variance normalisation
+/// ([`FrontEndConfig::normalise_variance`](super::FrontEndConfig::normalise_variance)): the batch
+/// analysis (spread, scales, features) and the streaming front end with stream priors, adaptive
+/// and calibrating, on speech followed by the same speech 40 dB quieter (so the level-change
+/// rule runs too), at 22.05 kHz and 48 kHz. Native and wasm builds must give the same bits.
+pub fn fingerprint_variance() -> Vec<f32> {
+    use super::{
+        analyse, FrontEndConfig, Normalisation, StreamFrame, StreamPriors, StreamingFrontEnd,
+    };
+
+    let cfg = FrontEndConfig {
+        normalise_variance: true,
+        ..FrontEndConfig::default()
+    };
+    let mut out = Vec::new();
+    for (rate, seed) in [(22_050u32, 2024u64), (48_000, 2025)] {
+        let loud = speech_like(rate, 2.0, seed);
+        let mut samples = loud.clone();
+        samples.extend(loud.iter().map(|x| x * 0.01));
+        let (Ok(analysis), Ok(other)) = (
+            analyse(&samples, rate, &cfg),
+            analyse(&speech_like(rate, 2.0, seed + 1), rate, &cfg),
+        ) else {
+            out.push(f32::NAN);
+            continue;
+        };
+        out.extend_from_slice(&analysis.spread);
+        out.extend_from_slice(&analysis.scales);
+        out.extend(analysis.features.iter().flatten());
+        let priors = StreamPriors::from_clips([(other.means, other.threshold, other.spread)]);
+        for norm in [
+            Normalisation::Adaptive {
+                time_constant_s: 0.5,
+            },
+            Normalisation::Calibrate { seconds: 0.5 },
+        ] {
+            let Ok(mut front) = StreamingFrontEnd::with_priors(rate, &cfg, norm, priors.clone())
+            else {
+                out.push(f32::NAN);
+                continue;
+            };
+            let mut sink = |f: &StreamFrame| out.extend_from_slice(&f.features);
+            for block in samples.chunks(128) {
+                front.push(block, &mut sink);
+            }
+            front.finish(&mut sink);
+        }
+    }
+    out
+}

@@ -7,7 +7,7 @@
 use super::units::transpose_emissions;
 use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
 use crate::face::FaceShape;
-use crate::features::{FrontEndConfig, StreamPriors};
+use crate::features::{FrontEndConfig, MeanScope, SilenceConfig, StreamPriors, RAW_DIMS};
 use crate::quantise::Codebook;
 use crate::refine::{ProvisionalFaces, Refiners};
 use serde::{Deserialize, Serialize};
@@ -16,7 +16,7 @@ use thiserror::Error;
 /// File signature.
 pub const MAGIC: [u8; 4] = *b"LSM\x1a";
 /// Format version written by this build; files with a higher version are refused.
-pub const FORMAT_VERSION: u16 = 3;
+pub const FORMAT_VERSION: u16 = 4;
 const HEADER_LEN: usize = 4 + 2 + 4;
 const CRC_LEN: usize = 4;
 
@@ -81,10 +81,11 @@ pub struct StoredGroup {
     emissions: StoredEmissions,
 }
 
-/// The serialised form of a [`Model`].
+/// The serialised form of a [`Model`]; versions 1-3 read it with their own front end and
+/// priors (`F`, `P`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StoredModel {
-    frontend: FrontEndConfig,
+pub struct StoredModel<F = FrontEndConfig, P = StreamPriors> {
+    frontend: F,
     codebooks: Vec<Codebook>,
     states: Vec<FaceShape>,
     sequences: Vec<[FaceShape; SEQUENCE_LEN]>,
@@ -96,9 +97,86 @@ pub struct StoredModel {
     /// Added in version 2.
     refiners: Refiners,
     /// Added in version 3.
-    priors: Option<StreamPriors>,
+    priors: Option<P>,
     /// Added in version 3.
     provisional: Option<ProvisionalFaces>,
+}
+
+/// The front end as versions 1-3 store it: without variance normalisation.
+#[derive(Deserialize)]
+struct FrontEndV3 {
+    frame_ms: f32,
+    window_ms: f32,
+    pre_emphasis: f32,
+    mel_bands: usize,
+    mel_low_hz: f32,
+    mel_high_hz: f32,
+    lifter: f32,
+    power_floor: f32,
+    delta_window: usize,
+    causal_deltas: bool,
+    mean_scope: MeanScope,
+    silence: SilenceConfig,
+    remove_dc: bool,
+}
+
+impl From<FrontEndV3> for FrontEndConfig {
+    fn from(v: FrontEndV3) -> Self {
+        FrontEndConfig {
+            frame_ms: v.frame_ms,
+            window_ms: v.window_ms,
+            pre_emphasis: v.pre_emphasis,
+            mel_bands: v.mel_bands,
+            mel_low_hz: v.mel_low_hz,
+            mel_high_hz: v.mel_high_hz,
+            lifter: v.lifter,
+            power_floor: v.power_floor,
+            delta_window: v.delta_window,
+            causal_deltas: v.causal_deltas,
+            mean_scope: v.mean_scope,
+            normalise_variance: false,
+            silence: v.silence,
+            remove_dc: v.remove_dc,
+        }
+    }
+}
+
+/// Stream priors as version 3 stores them: without variances (unused by its front end).
+#[derive(Deserialize)]
+struct PriorsV3 {
+    means: [f32; RAW_DIMS],
+    energy_above_threshold: f32,
+    weight_frames: f32,
+}
+
+impl From<PriorsV3> for StreamPriors {
+    fn from(v: PriorsV3) -> Self {
+        StreamPriors {
+            means: v.means,
+            energy_above_threshold: v.energy_above_threshold,
+            weight_frames: v.weight_frames,
+            variances: [1.0; RAW_DIMS],
+        }
+    }
+}
+
+impl From<StoredModel<FrontEndV3, PriorsV3>> for StoredModel {
+    fn from(v: StoredModel<FrontEndV3, PriorsV3>) -> Self {
+        StoredModel {
+            frontend: v.frontend.into(),
+            codebooks: v.codebooks,
+            states: v.states,
+            sequences: v.sequences,
+            silence_shape: v.silence_shape,
+            layout: v.layout,
+            must_end_in_last: v.must_end_in_last,
+            groups: v.groups,
+            provenance: v.provenance,
+            refiners: v.refiners,
+            priors: v.priors.map(Into::into),
+            provisional: v.provisional,
+        }
+    }
 }
 
 fn quantise(values: &[f32]) -> StoredEmissions {
@@ -217,22 +295,25 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
             found: crc,
         });
     }
-    // Each version's payload is the next one's without its last fields, and postcard writes
-    // an absent `Option` as one zero byte: version 1 lacks the refiners (two `None`s), version
-    // 2 the priors and the provisional faces (two more).
+    // Up to version 3 each version's payload is the next one's without its last fields, and
+    // postcard writes an absent `Option` as one zero byte: version 1 lacks the refiners (two
+    // `None`s), version 2 the priors and the provisional faces (two more). Version 4 added a
+    // field to the front end and one to the priors.
     let missing = match version {
         0 | 1 => 4,
         2 => 2,
         _ => 0,
     };
-    let stored: StoredModel = if missing > 0 {
+    let decode_error = |e: postcard::Error| ModelError::Decode(e.to_string());
+    let stored: StoredModel = if version >= 4 {
+        postcard::from_bytes(payload).map_err(decode_error)?
+    } else {
         let mut upgraded = payload.to_vec();
         upgraded.resize(payload.len() + missing, 0);
-        postcard::from_bytes(&upgraded)
-    } else {
-        postcard::from_bytes(payload)
-    }
-    .map_err(|e| ModelError::Decode(e.to_string()))?;
+        postcard::from_bytes::<StoredModel<FrontEndV3, PriorsV3>>(&upgraded)
+            .map_err(decode_error)?
+            .into()
+    };
     let model = Model {
         frontend: stored.frontend,
         codebooks: stored.codebooks,

@@ -208,7 +208,7 @@ pub fn train(
         prepared
             .iter()
             .filter(|p| p.any_voiced)
-            .map(|p| (p.means, p.threshold)),
+            .map(|p| (p.means, p.threshold, p.spread)),
     );
     model
         .validate()

@@ -26,6 +26,8 @@ pub struct PreparedClip {
     pub means: RawFrame,
     /// The clip's silence threshold on log energy.
     pub threshold: f32,
+    /// The clip's standard deviations about `means` (for the stream priors' variances).
+    pub spread: RawFrame,
     /// Whether any acoustic frame is above the threshold.
     pub any_voiced: bool,
 }
@@ -97,7 +99,7 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
     })?;
     let acoustic_faces = analysis.features.len().div_ceil(FRAMES_PER_FACE);
     let faces_n = clip.faces.len().min(acoustic_faces);
-    let (means, threshold) = (analysis.means, analysis.threshold);
+    let (means, threshold, spread) = (analysis.means, analysis.threshold, analysis.spread);
     let any_voiced = analysis.voiced.iter().any(|&v| v);
     let mut feats = analysis.features;
     let mut voiced = analysis.voiced;
@@ -140,6 +142,7 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
         nose,
         means,
         threshold,
+        spread,
         any_voiced,
     })
 }

@@ -155,10 +155,7 @@ pub(super) fn speaker_calibration(
         .unwrap_or(i);
     let cal = &clips[other];
     let a = features::analyse(&cal.audio.samples, cal.audio.sample_rate, &model.frontend).ok()?;
-    Some(Normalisation::Fixed {
-        means: a.means,
-        threshold: a.threshold,
-    })
+    Some(Normalisation::fixed_from(&a))
 }
 
 /// Mean and the `k` leading principal directions of the tracked training shapes.
