@@ -223,9 +223,7 @@ fn a_sudden_40_db_level_jump_still_moves_the_mouth() {
     };
     let seconds = speech.len() as f64 / f64::from(rate) * 1000.0;
     let (reference, _) = lip_range(&live(&model, &speech, rate, realtime::adaptive()), 0.0);
-    // Quiet speech, then the same speech 40 dB louder. (After a 40 dB drop the threshold
-    // learnt on the loud part keeps the mouth closed until the histogram has faded, several
-    // seconds: docs/architecture.md.)
+    // Quiet speech, then the same speech 40 dB louder. (The drop: the test below.)
     {
         let name = "up";
         let input: Vec<f32> = quiet.iter().chain(speech.iter()).copied().collect();

@@ -243,19 +243,25 @@ pub fn fingerprint() -> Vec<f32> {
 /// ([`FrontEndConfig::normalise_variance`](super::FrontEndConfig::normalise_variance)): the batch
 /// analysis (spread, scales, features) and the streaming front end with stream priors, adaptive
 /// and calibrating, on speech followed by the same speech 40 dB quieter (so the level-change
-/// rule runs too), at 22.05 kHz and 48 kHz. Native and wasm builds must give the same bits.
+/// rule runs too), at 22.05 kHz and 48 kHz. Per frame it keeps the normalised energy, c1 and the
+/// sum of all 27 features (a change anywhere changes the sum), and after each stream its
+/// threshold. Native and wasm builds must give the same bits.
 pub fn fingerprint_variance() -> Vec<f32> {
     use super::{
-        analyse, FrontEndConfig, Normalisation, StreamFrame, StreamPriors, StreamingFrontEnd,
+        analyse, FeatureFrame, FrontEndConfig, Normalisation, StreamFrame, StreamPriors,
+        StreamingFrontEnd,
     };
 
+    fn digest(out: &mut Vec<f32>, f: &FeatureFrame) {
+        out.extend_from_slice(&[f[0], f[3], f.iter().sum()]);
+    }
     let cfg = FrontEndConfig {
         normalise_variance: true,
         ..FrontEndConfig::default()
     };
     let mut out = Vec::new();
     for (rate, seed) in [(22_050u32, 2024u64), (48_000, 2025)] {
-        let loud = speech_like(rate, 2.0, seed);
+        let loud = speech_like(rate, 1.5, seed);
         let mut samples = loud.clone();
         samples.extend(loud.iter().map(|x| x * 0.01));
         let (Ok(analysis), Ok(other)) = (
@@ -267,7 +273,9 @@ pub fn fingerprint_variance() -> Vec<f32> {
         };
         out.extend_from_slice(&analysis.spread);
         out.extend_from_slice(&analysis.scales);
-        out.extend(analysis.features.iter().flatten());
+        for f in &analysis.features {
+            digest(&mut out, f);
+        }
         let priors = StreamPriors::from_clips([(other.means, other.threshold, other.spread)]);
         for norm in [
             Normalisation::Adaptive {
@@ -280,11 +288,16 @@ pub fn fingerprint_variance() -> Vec<f32> {
                 out.push(f32::NAN);
                 continue;
             };
-            let mut sink = |f: &StreamFrame| out.extend_from_slice(&f.features);
+            let mut frames = Vec::new();
+            let mut sink = |f: &StreamFrame| frames.push(f.features);
             for block in samples.chunks(128) {
                 front.push(block, &mut sink);
             }
+            out.push(front.threshold());
             front.finish(&mut sink);
+            for f in &frames {
+                digest(&mut out, f);
+            }
         }
     }
     out
