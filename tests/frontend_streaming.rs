@@ -152,11 +152,7 @@ fn calibration_uses_the_first_seconds_exactly_like_batch() {
     assert_eq!(front.calibration_progress(), 1.0);
 
     let raw = raw_frames(&samples, rate, &cfg).expect("batch");
-    let calibration = &raw[..calibration_frames];
-    let energies: Vec<f32> = calibration.iter().map(|f| f[0]).collect();
-    let threshold = silence_threshold(&energies, &cfg);
-    let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
-    let means = compute_means(calibration, &voiced, cfg.mean_scope);
+    let (threshold, means, _) = batch_calibration(&raw[..calibration_frames], &cfg);
     assert_eq!(front.threshold(), threshold);
     assert_eq!(front.means(), means);
 
@@ -378,6 +374,19 @@ fn grouped_emission_skips_the_lookahead_and_keeps_the_first_frames_exact() {
     assert_equals_batch(&frames, &analysis);
 }
 
+/// Threshold, means and spread of the batch computation on `calibration`.
+fn batch_calibration(
+    calibration: &[[f32; 13]],
+    cfg: &FrontEndConfig,
+) -> (f32, [f32; 13], [f32; 13]) {
+    let energies: Vec<f32> = calibration.iter().map(|f| f[0]).collect();
+    let threshold = silence_threshold(&energies, cfg);
+    let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
+    let means = compute_means(calibration, &voiced, cfg.mean_scope);
+    let spread = compute_spread(calibration, &voiced, cfg.mean_scope, &means);
+    (threshold, means, spread)
+}
+
 fn variance_config() -> FrontEndConfig {
     FrontEndConfig {
         normalise_variance: true,
@@ -429,12 +438,7 @@ fn variance_calibration_uses_the_first_seconds_exactly_like_batch() {
     let frames = stream(&mut front, &samples, &[128], false);
     // Batch analysis of the calibration's 2 s gives the same numbers.
     let raw = raw_frames(&samples, rate, &cfg).expect("batch");
-    let calibration = &raw[..calibration_frames];
-    let energies: Vec<f32> = calibration.iter().map(|f| f[0]).collect();
-    let threshold = silence_threshold(&energies, &cfg);
-    let voiced: Vec<bool> = energies.iter().map(|&e| e >= threshold).collect();
-    let means = compute_means(calibration, &voiced, cfg.mean_scope);
-    let spread = compute_spread(calibration, &voiced, cfg.mean_scope, &means);
+    let (_, means, spread) = batch_calibration(&raw[..calibration_frames], &cfg);
     assert_eq!(front.means(), means);
     assert_eq!(front.scales(), scales_for(&spread, true));
     let normalised: Vec<_> = raw

@@ -205,22 +205,6 @@ fn a_sudden_40_db_level_jump_still_moves_the_mouth() {
     let model = model();
     let (speech, rate) = speech();
     let quiet: Vec<f32> = speech.iter().map(|x| x * 0.01).collect();
-    let lip_range = |faces: &[LiveFace], from_ms: f64| {
-        let h: Vec<f32> = faces
-            .iter()
-            .filter(|f| f.audio_end_ms >= from_ms)
-            .map(|f| f.face.shape.lip_height())
-            .collect();
-        let max = h.iter().copied().fold(f32::MIN, f32::max);
-        let min = h.iter().copied().fold(f32::MAX, f32::min);
-        (
-            max - min,
-            faces
-                .iter()
-                .filter(|f| f.audio_end_ms >= from_ms && voiced(f))
-                .count(),
-        )
-    };
     let seconds = speech.len() as f64 / f64::from(rate) * 1000.0;
     let (reference, _) = lip_range(&live(&model, &speech, rate, realtime::adaptive()), 0.0);
     // Quiet speech, then the same speech 40 dB louder. (The drop: the test below.)
@@ -323,16 +307,18 @@ fn a_sudden_40_db_level_drop_moves_the_mouth_within_a_second() {
     }
     // The clip ends in 360 ms of silence: those faces must stay closed (after the hangover).
     let pause_ms = 250.0;
-    for (name, norm) in [
+    let modes = [
         ("adaptive", realtime::adaptive()),
         ("calibrated 3 s", Normalisation::Calibrate { seconds: 3.0 }),
-    ] {
+    ];
+    for (name, norm) in modes {
         let faces = live(&model, &input, rate, norm);
-        let first = faces
+        let quiet_voice_at = clip_ms + voice_at;
+        let lag = faces
             .iter()
-            .find(|f| f.audio_end_ms > clip_ms + voice_at && voiced(f))
+            .find(|f| f.audio_end_ms > quiet_voice_at && voiced(f))
+            .map(|f| f.audio_end_ms - quiet_voice_at)
             .unwrap_or_else(|| panic!("{name}: no voiced face after the drop"));
-        let lag = first.audio_end_ms - (clip_ms + voice_at);
         let (range, voiced_faces) = lip_range(&faces, 2.0 * clip_ms);
         let opened_in_pauses = faces
             .iter()
@@ -355,6 +341,7 @@ fn a_sudden_40_db_level_drop_moves_the_mouth_within_a_second() {
         );
     }
 }
+
 /// Lip-height range and number of voiced faces from `from_ms` on.
 fn lip_range(faces: &[LiveFace], from_ms: f64) -> (f32, usize) {
     let h: Vec<f32> = faces

@@ -118,18 +118,37 @@ impl Normalisation {
 /// Mean of the frames selected by `scope`: voiced frames (all frames when none is voiced), or
 /// all frames. Zero for no frames. Sums in f64 in frame order, so the result is deterministic.
 pub fn compute_means(raw: &[RawFrame], voiced: &[bool], scope: MeanScope) -> RawFrame {
-    let any_voiced = voiced.iter().any(|&v| v);
-    let selected = raw
-        .iter()
-        .zip(voiced.iter().chain(std::iter::repeat(&false)))
-        .filter(|(_, &v)| scope == MeanScope::AllFrames || !any_voiced || v)
-        .map(|(f, _)| f);
-    mean_of(selected)
+    mean_of(selected(raw, voiced, scope))
 }
 
-/// Smallest standard deviation variance normalisation divides by (natural-log units; the
-/// voiced spread of every static feature of real speech is 10-100 times larger). Keeps a
-/// steady tone or near-constant input from being magnified into noise.
+/// The frames of `raw` that `scope` selects: the voiced ones (all when none is), or all.
+fn selected<'a>(
+    raw: &'a [RawFrame],
+    voiced: &'a [bool],
+    scope: MeanScope,
+) -> impl Iterator<Item = &'a RawFrame> {
+    let any_voiced = voiced.iter().any(|&v| v);
+    raw.iter()
+        .zip(voiced.iter().chain(std::iter::repeat(&false)))
+        .filter(move |(_, &v)| scope == MeanScope::AllFrames || !any_voiced || v)
+        .map(|(f, _)| f)
+}
+
+/// The frames of `raw` that `scope` selects with the voiced test `energy >= threshold`.
+fn selected_by_threshold(
+    raw: &[RawFrame],
+    threshold: f32,
+    scope: MeanScope,
+) -> impl Iterator<Item = &RawFrame> {
+    let any_voiced = raw.iter().any(|f| f[0] >= threshold);
+    raw.iter()
+        .filter(move |f| scope == MeanScope::AllFrames || !any_voiced || f[0] >= threshold)
+}
+
+/// Smallest standard deviation variance normalisation divides by. The voiced spread of real
+/// speech is far larger (the test fixture's: 1.4 in log energy, 15-38 in the liftered
+/// cepstra); the floor keeps a steady tone or near-constant input from being magnified into
+/// noise.
 pub const MIN_SPREAD: f32 = 0.05;
 
 /// Standard deviations about `means` of the frames selected as for [`compute_means`], each at
@@ -140,13 +159,7 @@ pub fn compute_spread(
     scope: MeanScope,
     means: &RawFrame,
 ) -> RawFrame {
-    let any_voiced = voiced.iter().any(|&v| v);
-    let selected = raw
-        .iter()
-        .zip(voiced.iter().chain(std::iter::repeat(&false)))
-        .filter(|(_, &v)| scope == MeanScope::AllFrames || !any_voiced || v)
-        .map(|(f, _)| f);
-    spread_of(selected, means)
+    spread_of(selected(raw, voiced, scope), means)
 }
 
 fn spread_of<'a>(frames: impl Iterator<Item = &'a RawFrame>, means: &RawFrame) -> RawFrame {
@@ -183,11 +196,7 @@ pub(crate) fn compute_means_with_threshold(
     threshold: f32,
     scope: MeanScope,
 ) -> RawFrame {
-    let any_voiced = raw.iter().any(|f| f[0] >= threshold);
-    let selected = raw
-        .iter()
-        .filter(|f| scope == MeanScope::AllFrames || !any_voiced || f[0] >= threshold);
-    mean_of(selected)
+    mean_of(selected_by_threshold(raw, threshold, scope))
 }
 
 /// [`compute_spread`] with the voiced test `energy >= threshold`.
@@ -197,11 +206,7 @@ pub(crate) fn compute_spread_with_threshold(
     scope: MeanScope,
     means: &RawFrame,
 ) -> RawFrame {
-    let any_voiced = raw.iter().any(|f| f[0] >= threshold);
-    let selected = raw
-        .iter()
-        .filter(|f| scope == MeanScope::AllFrames || !any_voiced || f[0] >= threshold);
-    spread_of(selected, means)
+    spread_of(selected_by_threshold(raw, threshold, scope), means)
 }
 
 fn mean_of<'a>(frames: impl Iterator<Item = &'a RawFrame>) -> RawFrame {
