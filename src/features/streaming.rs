@@ -30,6 +30,9 @@ const RECENT_SECONDS: f64 = 0.3;
 const LEVEL_CHANGE_DB: f32 = 20.0;
 /// Frames between two looks at the recent histogram (the look costs a scan of its bins).
 const LEVEL_CHECK_FRAMES: u64 = 10;
+/// Voiced frames a stream must have heard before a drop of level can be told: without speech at
+/// the old level there is nothing to drop from (a cold stream is left to its own rules).
+const LEVEL_MIN_VOICED_FRAMES: u64 = 100;
 
 /// One output frame of the streaming front end.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,6 +89,8 @@ struct NormState {
     /// drop of level that the learnt threshold would take many seconds to follow.
     recent: FadingHistogram,
     recent_decay: f32,
+    /// Frames at or above the threshold of their time, since the stream started.
+    voiced_heard: u64,
     calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
@@ -143,6 +148,7 @@ impl NormState {
             },
             recent: FadingHistogram::new(cfg),
             recent_decay: libm::expf(-1.0 / (RECENT_SECONDS * frames_per_second) as f32),
+            voiced_heard: 0,
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -158,6 +164,7 @@ impl NormState {
         self.histogram.clear();
         self.fading.clear();
         self.recent.clear();
+        self.voiced_heard = 0;
         self.calibration.clear();
         self.frames_seen = 0;
         self.calibrating_until = match self.mode {
@@ -255,16 +262,19 @@ impl NormState {
     fn count_recent(&mut self, raw: &RawFrame) {
         self.recent.decay(self.recent_decay);
         self.recent.add(raw[0]);
+        self.voiced_heard += u64::from(raw[0] >= self.threshold);
     }
 
-    /// Every few frames, looks for a sudden drop of level: the recent frames form two modes
+    /// Every few frames, once the stream has heard [`LEVEL_MIN_VOICED_FRAMES`] voiced frames,
+    /// looks for a sudden drop of level: the recent frames form two modes
     /// (speech and pauses) that both lie under the learnt threshold, and the threshold between
     /// them is [`LEVEL_CHANGE_DB`] or more below it. Returns the shift of the threshold
     /// (log-energy units, negative). Speech that merely got softer keeps its louder mode above
     /// the threshold; a pause or digital silence has one mode or none; a rise of level needs
     /// no help (the louder frames are voiced and the learnt statistics follow them).
     fn level_change(&self) -> Option<f32> {
-        if self.frames_seen % LEVEL_CHECK_FRAMES != 0 {
+        if self.frames_seen % LEVEL_CHECK_FRAMES != 0 || self.voiced_heard < LEVEL_MIN_VOICED_FRAMES
+        {
             return None;
         }
         let (recent, upper) = self.recent.two_modes()?;
