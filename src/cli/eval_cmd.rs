@@ -78,6 +78,13 @@ pub struct EvalArgs {
     /// Write the conditions table as JSON here.
     #[arg(long, requires = "conditions")]
     conditions_out: Option<PathBuf>,
+    /// Also score the model on another corpus's held-out clips (all languages), per speaker of
+    /// its main language and per other language: the cross-speaker check (repeatable).
+    #[arg(long, value_name = "DIR")]
+    cross_corpus: Vec<PathBuf>,
+    /// Write the cross-corpus tables as JSON here.
+    #[arg(long, requires = "cross_corpus")]
+    cross_corpus_out: Option<PathBuf>,
     /// Print every clip's scores.
     #[arg(long)]
     per_clip: bool,
@@ -271,16 +278,31 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Message(e.to_string()))?;
         std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
     }
-    if conditions.is_empty() {
-        return Ok(());
+    if !conditions.is_empty() {
+        print_conditions(&model, &test, &conditions, &args, &report, &settings)?;
     }
+    if !args.cross_corpus.is_empty() {
+        cross_corpus(&model, &args, &settings)?;
+    }
+    Ok(())
+}
+
+/// The table of `--conditions`.
+fn print_conditions(
+    model: &crate::model::Model,
+    test: &[Clip],
+    conditions: &[Condition],
+    args: &EvalArgs,
+    report: &EvalReport,
+    settings: &EvalSettings,
+) -> Result<(), CliError> {
     let rows = score_conditions(
-        &model,
-        &test,
-        &conditions,
+        model,
+        test,
+        conditions,
         args.condition_seed,
-        &report,
-        &settings,
+        report,
+        settings,
     )?;
     println!();
     println!("| condition (seed {}) | exact-offline lip-height r | real-time lip-height r | exact-offline lip-width r |", args.condition_seed);
@@ -297,6 +319,60 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     if let Some(p) = &args.conditions_out {
         let json =
             serde_json::to_string_pretty(&rows).map_err(|e| CliError::Message(e.to_string()))?;
+        std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
+    }
+    Ok(())
+}
+
+/// Cross-corpus rows of one corpus, for `--cross-corpus-out`.
+#[derive(serde::Serialize)]
+struct CrossCorpusTable {
+    corpus: String,
+    groups: Vec<crate::eval::cross_corpus::GroupScore>,
+}
+
+/// `--cross-corpus`: every held-out clip of each corpus, exact offline and real time, grouped
+/// by speaker and language.
+fn cross_corpus(
+    model: &crate::model::Model,
+    args: &EvalArgs,
+    settings: &EvalSettings,
+) -> Result<(), CliError> {
+    let quick = EvalSettings {
+        skip_baselines: true,
+        paper_offline: false,
+        ..settings.clone()
+    };
+    let mut tables = Vec::new();
+    for dir in &args.cross_corpus {
+        let started = std::time::Instant::now();
+        let (clips, _) = load_split(std::slice::from_ref(dir), Split::Test)?;
+        let report = evaluate(model, &[], &clips, &quick)
+            .map_err(|e| CliError::Message(format!("{}: {e}", dir.display())))?;
+        let infos: Vec<crate::corpus::ClipInfo> = clips.iter().map(|c| c.info.clone()).collect();
+        let groups = crate::eval::cross_corpus::group_scores(&report, &infos);
+        println!();
+        println!(
+            "| {} held-out ({} clips, {:.1} s) | clips | exact-offline lip-height r | real-time lip-height r | exact-offline lip-width r |",
+            dir.display(),
+            clips.len(),
+            started.elapsed().as_secs_f64()
+        );
+        println!("|---|---|---|---|---|");
+        for g in &groups {
+            println!(
+                "| {} | {} | {:.3} | {:.3} | {:.3} |",
+                g.group, g.clips, g.exact_lip_height_r, g.realtime_lip_height_r, g.exact_lip_width_r
+            );
+        }
+        tables.push(CrossCorpusTable {
+            corpus: dir.display().to_string(),
+            groups,
+        });
+    }
+    if let Some(p) = &args.cross_corpus_out {
+        let json =
+            serde_json::to_string_pretty(&tables).map_err(|e| CliError::Message(e.to_string()))?;
         std::fs::write(p, json).map_err(|e| CliError::at(p, e))?;
     }
     Ok(())

@@ -116,6 +116,13 @@ fn inspect(path: &Path) -> Result<(), CliError> {
     println!("training     {}", model.provenance.settings_json);
     let settings: Option<crate::training::TrainSettings> =
         serde_json::from_str(&model.provenance.settings_json).ok();
+    let face_maps = settings
+        .as_ref()
+        .map(|s| s.face_maps.clone())
+        .unwrap_or_default();
+    for m in &face_maps {
+        println!("{}", describe_face_map(m));
+    }
     match settings.and_then(|s| s.augment) {
         Some(a) => println!(
             "augmented    {} copies per clip, seed {}: {}",
@@ -126,6 +133,26 @@ fn inspect(path: &Path) -> Result<(), CliError> {
         None => println!("augmented    no"),
     }
     Ok(())
+}
+
+/// One `lipsync inspect` line per corpus of a mix: how its faces meet the common face.
+fn describe_face_map(m: &crate::training::FaceMap) -> String {
+    let head = format!(
+        "face map     {}: weight {}, {} clips",
+        m.corpus, m.weight, m.clips
+    );
+    if m.is_identity() {
+        return format!("{head}; the reference (the model's face)");
+    }
+    let [lx, ly, jx, jy] = m.scale;
+    format!(
+        "{head}; rest lip width {:.3} -> {:.3}, lip height {:.3} -> {:.3}; \
+         movement x {lx:.2} / y {ly:.2} (lips), x {jx:.2} / y {jy:.2} (jaw)",
+        m.neutral.lip_width(),
+        m.target.lip_width(),
+        m.neutral.lip_height(),
+        m.target.lip_height()
+    )
 }
 
 fn validate(dir: &Path) -> Result<(), CliError> {

@@ -3,7 +3,8 @@
 use super::progress::Bars;
 use super::{options, CliError};
 use crate::corpus::{load_all, open_corpus, Clip, Split};
-use crate::training::{train, TrainSettings};
+use crate::training::mix::{check_weight, weighted_selection};
+use crate::training::{train_mix, MixPart, TrainSettings};
 use clap::Args;
 use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
@@ -11,9 +12,11 @@ use std::path::{Path, PathBuf};
 /// Arguments of `lipsync train`.
 #[derive(Args, Debug)]
 pub struct TrainArgs {
-    /// Corpus directory; repeat to train on several corpora together.
-    #[arg(long, required = true)]
-    corpus: Vec<PathBuf>,
+    /// Corpus directory, optionally `DIR:WEIGHT` (the share of its training clips used, evenly
+    /// spaced; above 1 repeats clips); repeat to train on several corpora together, their faces
+    /// mapped onto the first one's.
+    #[arg(long, required = true, value_name = "DIR[:WEIGHT]", value_parser = weighted_corpus)]
+    corpus: Vec<WeightedCorpus>,
     /// Where to write the model (.lsm).
     #[arg(long)]
     out: PathBuf,
@@ -73,6 +76,66 @@ pub struct TrainArgs {
     summary: Option<PathBuf>,
 }
 
+/// A `--corpus` of `lipsync train`: a directory and its weight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightedCorpus {
+    dir: PathBuf,
+    weight: f32,
+}
+
+/// `DIR` or `DIR:WEIGHT`. A suffix after the last `:` that is not a number is part of the path.
+fn weighted_corpus(text: &str) -> Result<WeightedCorpus, String> {
+    if let Some((dir, w)) = text.rsplit_once(':') {
+        if let Ok(weight) = w.trim().parse::<f32>() {
+            check_weight(weight)?;
+            if dir.is_empty() {
+                return Err(format!("{text}: no corpus directory before the weight"));
+            }
+            return Ok(WeightedCorpus {
+                dir: PathBuf::from(dir),
+                weight,
+            });
+        }
+    }
+    Ok(WeightedCorpus {
+        dir: PathBuf::from(text),
+        weight: 1.0,
+    })
+}
+
+fn corpus_name(dir: &Path) -> String {
+    dir.file_name().map_or_else(
+        || dir.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// The training clips of every corpus at its weight, which corpus each came from, and the mix.
+fn load_mix(corpora: &[WeightedCorpus]) -> Result<(Vec<Clip>, Vec<usize>, Vec<MixPart>), CliError> {
+    let (mut clips, mut origin, mut parts) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, c) in corpora.iter().enumerate() {
+        let (loaded, _) = load_split(std::slice::from_ref(&c.dir), Split::Train)?;
+        let keep = weighted_selection(loaded.len(), c.weight);
+        if c.weight != 1.0 {
+            eprintln!(
+                "{}: weight {}: {} of {} clips",
+                c.dir.display(),
+                c.weight,
+                keep.len(),
+                loaded.len()
+            );
+        }
+        parts.push(MixPart {
+            name: corpus_name(&c.dir),
+            weight: c.weight,
+            available: loaded.len(),
+        });
+        origin.extend(std::iter::repeat_n(k, keep.len()));
+        clips.extend(keep.into_iter().map(|i| loaded[i].clone()));
+    }
+    Ok((clips, origin, parts))
+}
+
 pub(crate) fn load_split(dirs: &[PathBuf], split: Split) -> Result<(Vec<Clip>, String), CliError> {
     let mut clips = Vec::new();
     let mut names = Vec::new();
@@ -85,10 +148,7 @@ pub(crate) fn load_split(dirs: &[PathBuf], split: Split) -> Result<(Vec<Clip>, S
         bar.finish_and_clear();
         eprintln!("{}: {} {split} clips", dir.display(), loaded.len());
         clips.extend(loaded);
-        names.push(dir.file_name().map_or_else(
-            || dir.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        ));
+        names.push(corpus_name(dir));
     }
     Ok((clips, names.join("+")))
 }
@@ -158,8 +218,8 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let settings = settings_from(&args)?;
-    let (clips, name) = load_split(&args.corpus, Split::Train)?;
-    let (model, summary) = train(&clips, &name, &settings, &Bars::new())
+    let (clips, origin, parts) = load_mix(&args.corpus)?;
+    let (model, summary) = train_mix(&clips, &origin, &parts, &settings, &Bars::new())
         .map_err(|e| CliError::Message(format!("training failed: {e}")))?;
     let bytes = crate::model::to_bytes(&model, !args.exact_tables)
         .map_err(|e| CliError::Message(e.to_string()))?;
@@ -189,4 +249,22 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         write_file(p, json.as_bytes())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn corpus_weights_parse_after_the_last_colon() {
+        let plain = weighted_corpus("corpora/vtl").expect("a plain directory");
+        assert_eq!((plain.dir, plain.weight), (PathBuf::from("corpora/vtl"), 1.0));
+        let half = weighted_corpus("corpora/vtl:0.5").expect("a weighted directory");
+        assert_eq!((half.dir, half.weight), (PathBuf::from("corpora/vtl"), 0.5));
+        let colon = weighted_corpus("runs/a:b").expect("a colon in a path");
+        assert_eq!((colon.dir, colon.weight), (PathBuf::from("runs/a:b"), 1.0));
+        for bad in ["corpora/vtl:0", "corpora/vtl:-1", "corpora/vtl:nan", ":0.5"] {
+            assert!(weighted_corpus(bad).is_err(), "{bad}");
+        }
+    }
 }

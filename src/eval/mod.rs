@@ -4,6 +4,7 @@
 
 pub mod baselines;
 pub mod conditions;
+pub mod cross_corpus;
 mod metrics;
 mod runner;
 

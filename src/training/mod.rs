@@ -14,7 +14,9 @@
 #![cfg(not(target_arch = "wasm32"))]
 
 pub mod augment;
+pub mod face_map;
 pub mod face_states;
+pub mod mix;
 pub mod prepare;
 mod provisional;
 mod refiner;
@@ -23,6 +25,8 @@ mod settings;
 mod tables;
 
 pub use augment::AugmentSettings;
+pub use face_map::FaceMap;
+pub use mix::MixPart;
 pub use prepare::{prepare_clip, PreparedClip};
 pub use refiner::RefineSettings;
 pub use settings::{Progress, SilentProgress, TrainSettings, TrainSummary};
@@ -65,7 +69,39 @@ pub fn train(
     settings: &TrainSettings,
     progress: &dyn Progress,
 ) -> Result<(Model, TrainSummary), TrainError> {
+    let part = MixPart {
+        name: corpus_name.to_string(),
+        weight: 1.0,
+        available: clips.len(),
+    };
+    train_mix(clips, &vec![0; clips.len()], &[part], settings, progress)
+}
+
+/// Trains a model on clips from several corpora: `origin[i]` is the index in `parts` of the
+/// corpus `clips[i]` came from. With more than one part, every corpus's faces are mapped onto
+/// the first one's ([`face_map`]) and the maps are recorded in the model's settings.
+pub fn train_mix(
+    clips: &[Clip],
+    origin: &[usize],
+    parts: &[MixPart],
+    settings: &TrainSettings,
+    progress: &dyn Progress,
+) -> Result<(Model, TrainSummary), TrainError> {
     settings.check()?;
+    if origin.len() != clips.len() || origin.iter().any(|&o| o >= parts.len()) {
+        return Err(TrainError::Settings(format!(
+            "{} clips with {} corpus labels for {} corpora",
+            clips.len(),
+            origin.len(),
+            parts.len()
+        )));
+    }
+    if let Some(p) = parts.iter().find(|p| mix::check_weight(p.weight).is_err()) {
+        return Err(TrainError::Settings(format!(
+            "corpus {}: weight {} (must be above 0)",
+            p.name, p.weight
+        )));
+    }
     let started = Instant::now();
     let mut summary = TrainSummary::default();
     let original_clips = clips.len();
@@ -88,8 +124,20 @@ pub fn train(
             progress.advance(1);
             p
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     progress.finish_stage();
+    let mut prepared = prepared;
+    let face_maps = if parts.len() > 1 {
+        mix::face_maps(&prepared[..original_clips], origin, parts)
+    } else {
+        Vec::new()
+    };
+    if !face_maps.is_empty() {
+        // Augmented copies follow the originals, copy by copy, in the originals' order.
+        for (i, p) in prepared.iter_mut().enumerate() {
+            prepare::map_faces(p, &face_maps[origin[i % original_clips]]);
+        }
+    }
     summary.clips = prepared.len();
     summary.voiced_frames = prepared
         .iter()
@@ -177,6 +225,14 @@ pub fn train(
         .map(|r| (r.initial_log_likelihood, r.final_log_likelihood))
         .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     summary.sequence_log_likelihood = seq_stats.log_likelihood;
+    let used: Vec<usize> = (0..parts.len())
+        .map(|k| origin.iter().filter(|&&o| o == k).count())
+        .collect();
+    let corpus_name = mix::describe(parts, &used);
+    let recorded = TrainSettings {
+        face_maps,
+        ..settings.clone()
+    };
     let mut model = Model {
         frontend: settings.frontend.clone(),
         codebooks,
@@ -191,12 +247,12 @@ pub fn train(
         provenance: Provenance {
             corpus: match &settings.augment {
                 Some(a) => format!(
-                    "{corpus_name} ({original_clips} clips, and {} augmented copies of each, seed {})",
+                    "{corpus_name}, and {} augmented copies of each clip, seed {}",
                     a.copies, a.seed
                 ),
-                None => format!("{corpus_name} ({original_clips} clips)"),
+                None => corpus_name,
             },
-            settings_json: serde_json::to_string(settings).unwrap_or_default(),
+            settings_json: serde_json::to_string(&recorded).unwrap_or_default(),
             voiced_frames: summary.voiced_frames as u64,
             windows: summary.windows as u64,
         },

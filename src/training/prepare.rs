@@ -149,13 +149,18 @@ pub fn prepare_clip(clip: &Clip, settings: &TrainSettings) -> Result<PreparedCli
 /// The shape is the mean of the silent frames whose lips are closest (lowest quarter of lip
 /// height); speakers who rest with a slightly open mouth keep that rest shape. A mouth counts as
 /// closed at or below the 10th percentile of voiced lip heights (bilabial closures).
-pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
+pub fn silence_shape<'a, I>(prepared: I) -> (FaceShape, f32)
+where
+    I: IntoIterator<Item = &'a PreparedClip> + Clone,
+{
     let mut silent: Vec<&FaceShape> = prepared
-        .iter()
+        .clone()
+        .into_iter()
         .flat_map(PreparedClip::silent_shapes)
         .collect();
     let mut voiced_heights: Vec<f32> = prepared
-        .iter()
+        .clone()
+        .into_iter()
         .flat_map(PreparedClip::voiced_shapes)
         .map(FaceShape::lip_height)
         .collect();
@@ -166,7 +171,7 @@ pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
         .unwrap_or(0.0);
     if silent.is_empty() {
         silent = prepared
-            .iter()
+            .into_iter()
             .flat_map(PreparedClip::voiced_shapes)
             .collect();
     }
@@ -181,6 +186,18 @@ pub fn silence_shape(prepared: &[PreparedClip]) -> (FaceShape, f32) {
     let n = keep.max(1) as f32;
     mean.xy.iter_mut().for_each(|m| *m /= n);
     (mean, closed)
+}
+
+/// Moves a prepared clip's faces into the common face of a corpus mix. The clip's nose is
+/// dropped: the model's face (and its nose) is the reference corpus's.
+pub fn map_faces(clip: &mut PreparedClip, map: &super::face_map::FaceMap) {
+    if map.is_identity() {
+        return;
+    }
+    for f in &mut clip.faces {
+        *f = map.apply(f);
+    }
+    clip.nose = None;
 }
 
 /// The nose position in model coordinates, when the corpus tracks one.

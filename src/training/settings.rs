@@ -50,6 +50,11 @@ pub struct TrainSettings {
     /// Beyond the paper: train on augmented copies of the clips as well (`super::augment`);
     /// `None` = the clips as they are.
     pub augment: Option<super::AugmentSettings>,
+    /// Written by training, never read from a settings file: with several corpora, how each
+    /// corpus's faces were mapped onto the first one's (`super::face_map`), estimated from
+    /// the data. Empty for a single corpus.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub face_maps: Vec<super::FaceMap>,
 }
 
 impl Default for TrainSettings {
@@ -74,6 +79,7 @@ impl Default for TrainSettings {
             seed: 2002,
             refine: None,
             augment: None,
+            face_maps: Vec::new(),
         }
     }
 }
@@ -126,6 +132,13 @@ impl TrainSettings {
         }
         if let Some(a) = &self.augment {
             a.check().map_err(TrainError::Settings)?;
+        }
+        if !self.face_maps.is_empty() {
+            return bad(
+                "face_maps is written by training (the maps are estimated from the corpora); \
+                 remove it from the settings"
+                    .into(),
+            );
         }
         Ok(())
     }
