@@ -209,7 +209,10 @@ fn a_scaled_and_shifted_face_maps_back_onto_the_first_corpus() {
             }
         }
     }
-    assert!(worst < 1e-4, "a mapped face is {worst} eye-corner units off");
+    assert!(
+        worst < 1e-4,
+        "a mapped face is {worst} eye-corner units off"
+    );
 }
 
 #[test]
@@ -242,7 +245,10 @@ fn mixed_training_keeps_the_first_corpus_face_and_is_reproducible() {
     // The maps travel with the model and the text says what was mixed.
     let maps = recorded_maps(&loaded);
     assert_eq!(maps.len(), 2);
-    assert_eq!((maps[0].corpus.as_str(), maps[1].corpus.as_str()), ("a", "b"));
+    assert_eq!(
+        (maps[0].corpus.as_str(), maps[1].corpus.as_str()),
+        ("a", "b")
+    );
     assert!(maps[0].is_identity() && !maps[1].is_identity());
     assert_eq!(loaded.provenance.corpus, "a (12 clips) + b (12 clips)");
 }

@@ -362,7 +362,11 @@ fn cross_corpus(
         for g in &groups {
             println!(
                 "| {} | {} | {:.3} | {:.3} | {:.3} |",
-                g.group, g.clips, g.exact_lip_height_r, g.realtime_lip_height_r, g.exact_lip_width_r
+                g.group,
+                g.clips,
+                g.exact_lip_height_r,
+                g.realtime_lip_height_r,
+                g.exact_lip_width_r
             );
         }
         tables.push(CrossCorpusTable {

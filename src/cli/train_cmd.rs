@@ -110,8 +110,15 @@ fn corpus_name(dir: &Path) -> String {
     )
 }
 
-/// The training clips of every corpus at its weight, which corpus each came from, and the mix.
-fn load_mix(corpora: &[WeightedCorpus]) -> Result<(Vec<Clip>, Vec<usize>, Vec<MixPart>), CliError> {
+/// The training clips of a mix, which corpus each came from, and the corpora.
+struct LoadedMix {
+    clips: Vec<Clip>,
+    origin: Vec<usize>,
+    parts: Vec<MixPart>,
+}
+
+/// The training clips of every corpus at its weight.
+fn load_mix(corpora: &[WeightedCorpus]) -> Result<LoadedMix, CliError> {
     let (mut clips, mut origin, mut parts) = (Vec::new(), Vec::new(), Vec::new());
     for (k, c) in corpora.iter().enumerate() {
         let (loaded, _) = load_split(std::slice::from_ref(&c.dir), Split::Train)?;
@@ -133,7 +140,11 @@ fn load_mix(corpora: &[WeightedCorpus]) -> Result<(Vec<Clip>, Vec<usize>, Vec<Mi
         origin.extend(std::iter::repeat_n(k, keep.len()));
         clips.extend(keep.into_iter().map(|i| loaded[i].clone()));
     }
-    Ok((clips, origin, parts))
+    Ok(LoadedMix {
+        clips,
+        origin,
+        parts,
+    })
 }
 
 pub(crate) fn load_split(dirs: &[PathBuf], split: Split) -> Result<(Vec<Clip>, String), CliError> {
@@ -218,8 +229,8 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let settings = settings_from(&args)?;
-    let (clips, origin, parts) = load_mix(&args.corpus)?;
-    let (model, summary) = train_mix(&clips, &origin, &parts, &settings, &Bars::new())
+    let mix = load_mix(&args.corpus)?;
+    let (model, summary) = train_mix(&mix.clips, &mix.origin, &mix.parts, &settings, &Bars::new())
         .map_err(|e| CliError::Message(format!("training failed: {e}")))?;
     let bytes = crate::model::to_bytes(&model, !args.exact_tables)
         .map_err(|e| CliError::Message(e.to_string()))?;
@@ -258,7 +269,10 @@ mod tests {
     #[test]
     fn corpus_weights_parse_after_the_last_colon() {
         let plain = weighted_corpus("corpora/vtl").expect("a plain directory");
-        assert_eq!((plain.dir, plain.weight), (PathBuf::from("corpora/vtl"), 1.0));
+        assert_eq!(
+            (plain.dir, plain.weight),
+            (PathBuf::from("corpora/vtl"), 1.0)
+        );
         let half = weighted_corpus("corpora/vtl:0.5").expect("a weighted directory");
         assert_eq!((half.dir, half.weight), (PathBuf::from("corpora/vtl"), 0.5));
         let colon = weighted_corpus("runs/a:b").expect("a colon in a path");

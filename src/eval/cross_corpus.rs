@@ -63,7 +63,11 @@ pub fn groups(clips: &[ClipInfo]) -> Vec<(String, Vec<usize>)> {
         out.push((l.to_string(), v.clone()));
     }
     if others.len() > 1 {
-        let name = others.iter().map(|(l, _)| *l).collect::<Vec<_>>().join(" + ");
+        let name = others
+            .iter()
+            .map(|(l, _)| *l)
+            .collect::<Vec<_>>()
+            .join(" + ");
         out.push((name, others.iter().flat_map(|(_, v)| v.clone()).collect()));
     }
     out
@@ -152,10 +156,7 @@ mod tests {
     fn main_language_by_speaker_then_other_languages() {
         let g = groups(&corpus());
         let names: Vec<&str> = g.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(
-            names,
-            ["en m20-x", "en f20-x", "en", "de", "fr", "de + fr"]
-        );
+        assert_eq!(names, ["en m20-x", "en f20-x", "en", "de", "fr", "de + fr"]);
         assert_eq!(g[0].1, vec![0, 3]);
         assert_eq!(g[2].1, vec![0, 2, 3, 5]);
         assert_eq!(g[5].1, vec![1, 6, 4]);
@@ -202,8 +203,14 @@ mod tests {
         assert!(close(row("en m20-x").realtime_lip_height_r, 0.6));
         // A flat width track (NaN) is left out of the mean, as in the main report.
         assert!(close(row("en m20-x").exact_lip_width_r, 0.5));
-        assert!(close(row("en").exact_lip_height_r, (0.9 + 0.7 + 0.5 + 0.3) / 4.0));
-        assert!(close(row("de + fr").exact_lip_height_r, (0.4 + 0.6 + 0.2) / 3.0));
+        assert!(close(
+            row("en").exact_lip_height_r,
+            (0.9 + 0.7 + 0.5 + 0.3) / 4.0
+        ));
+        assert!(close(
+            row("de + fr").exact_lip_height_r,
+            (0.4 + 0.6 + 0.2) / 3.0
+        ));
         assert_eq!(row("de").clips, 2);
     }
 

@@ -20,7 +20,9 @@ pub fn check_weight(weight: f32) -> Result<(), String> {
     if weight.is_finite() && weight > 0.0 {
         Ok(())
     } else {
-        Err(format!("a corpus weight must be a number above 0, got {weight}"))
+        Err(format!(
+            "a corpus weight must be a number above 0, got {weight}"
+        ))
     }
 }
 
