@@ -9,7 +9,7 @@ use lipsync_hmm::face::{slot_of, FaceShape};
 use lipsync_hmm::model::{from_bytes, to_bytes, Model};
 use lipsync_hmm::training::mix::{face_maps, weighted_selection};
 use lipsync_hmm::training::{
-    prepare_clip, train, train_mix, FaceMap, MixPart, SilentProgress, TrainSettings,
+    prepare_clip, train, train_mix, FaceMap, FaceScale, MixPart, SilentProgress, TrainSettings,
 };
 use std::f32::consts::TAU;
 
@@ -192,7 +192,12 @@ fn a_scaled_and_shifted_face_maps_back_onto_the_first_corpus() {
         .iter()
         .map(|c| prepare_clip(c, &s).expect("prepared"))
         .collect();
-    let maps = face_maps(&prepared, &origin, &parts(a.len(), b.len()));
+    let maps = face_maps(
+        &prepared,
+        &origin,
+        &parts(a.len(), b.len()),
+        FaceScale::Axes,
+    );
     assert!(maps[0].is_identity());
     // The jaw never moves sideways here: that scale stays 1 rather than a ratio of rounding.
     let [lx, ly, jx, jy] = maps[1].scale;

@@ -65,6 +65,10 @@ pub struct TrainArgs {
     /// Seed of the augmentation (with --augment or the settings file's `augment`).
     #[arg(long)]
     augment_seed: Option<u64>,
+    /// With several corpora: scale each corpus's movements onto the first one's per axis
+    /// (`axes`) or by one factor per region (`uniform`).
+    #[arg(long, value_enum)]
+    face_scale: Option<FaceScaleArg>,
     /// Do not fit the refiners (the paper's model has none).
     #[arg(long)]
     no_refine: bool,
@@ -74,6 +78,13 @@ pub struct TrainArgs {
     /// Also write the training summary as JSON here.
     #[arg(long)]
     summary: Option<PathBuf>,
+}
+
+/// `--face-scale`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum FaceScaleArg {
+    Axes,
+    Uniform,
 }
 
 /// A `--corpus` of `lipsync train`: a directory and its weight.
@@ -211,6 +222,12 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
                 .into(),
         )),
+    }
+    if let Some(mode) = args.face_scale {
+        s.face_scale = match mode {
+            FaceScaleArg::Axes => crate::training::FaceScale::Axes,
+            FaceScaleArg::Uniform => crate::training::FaceScale::Uniform,
+        };
     }
     if args.no_refine {
         s.refine = None;

@@ -31,6 +31,25 @@ const SCALE_RANGE: (f32, f32) = (0.25, 4.0);
 /// a ratio of rounding noise.
 const MIN_SPREAD: f64 = 1e-4;
 
+/// How [`FaceMap`] scales a corpus's movements.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaceScale {
+    /// One scale per region and axis: each axis moves as far as the reference's does.
+    #[default]
+    Axes,
+    /// One scale per region for both axes (the RMS of the two): the corpus's own proportions of
+    /// sideways and vertical movement are kept.
+    Uniform,
+}
+
+impl FaceScale {
+    /// True for the default (left out of stored settings, so older settings read the same).
+    pub fn is_default(&self) -> bool {
+        *self == FaceScale::default()
+    }
+}
+
 /// How one corpus's faces map onto the common face.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -133,13 +152,23 @@ impl FaceStats {
     pub(crate) fn map_onto(
         &self,
         reference: &FaceStats,
+        mode: FaceScale,
         corpus: &str,
         weight: f32,
         clips: usize,
     ) -> FaceMap {
+        let spreads = |s: &[f64; 4]| match mode {
+            FaceScale::Axes => *s,
+            FaceScale::Uniform => {
+                let both = |a: f64, b: f64| ((a * a + b * b) / 2.0).sqrt();
+                let (lips, jaw) = (both(s[0], s[1]), both(s[2], s[3]));
+                [lips, lips, jaw, jaw]
+            }
+        };
+        let (own, theirs) = (spreads(&self.spread), spreads(&reference.spread));
         let scale = std::array::from_fn(|k| {
-            if self.spread[k] > MIN_SPREAD && reference.spread[k] > MIN_SPREAD {
-                ((reference.spread[k] / self.spread[k]) as f32).clamp(SCALE_RANGE.0, SCALE_RANGE.1)
+            if own[k] > MIN_SPREAD && theirs[k] > MIN_SPREAD {
+                ((theirs[k] / own[k]) as f32).clamp(SCALE_RANGE.0, SCALE_RANGE.1)
             } else {
                 1.0
             }
@@ -208,6 +237,43 @@ mod tests {
         let wide = m.apply(&s).lip_width() - m.target.lip_width();
         let own_w = s.lip_width() - m.neutral.lip_width();
         assert!((wide - 1.6 * own_w).abs() < 1e-6);
+    }
+
+    #[test]
+    fn scales_match_the_reference_spread_per_axis_or_per_region() {
+        let reference = FaceStats {
+            neutral: shape(1),
+            spread: [0.02, 0.04, 0.01, 0.03],
+        };
+        let corpus = FaceStats {
+            neutral: shape(2),
+            spread: [0.005, 0.05, 0.0, 0.06],
+        };
+        let axes = corpus.map_onto(&reference, FaceScale::Axes, "b", 1.0, 5);
+        let want = [4.0, 0.8, 1.0, 0.5];
+        for (got, want) in axes.scale.iter().zip(want) {
+            assert!((got - want).abs() < 1e-6, "{:?}", axes.scale);
+        }
+        let uniform = corpus.map_onto(&reference, FaceScale::Uniform, "b", 1.0, 5);
+        let lips =
+            ((0.02f64.powi(2) + 0.04f64.powi(2)) / (0.005f64.powi(2) + 0.05f64.powi(2))).sqrt();
+        let jaw = ((0.01f64.powi(2) + 0.03f64.powi(2)) / 0.06f64.powi(2)).sqrt();
+        let want = [lips, lips, jaw, jaw].map(|v| v as f32);
+        for (got, want) in uniform.scale.iter().zip(want) {
+            assert!((got - want).abs() < 1e-6, "{:?}", uniform.scale);
+        }
+        assert_eq!((uniform.neutral, uniform.target), (shape(2), shape(1)));
+        // A 100-fold smaller movement is clamped, not blown up.
+        let still = FaceStats {
+            neutral: shape(2),
+            spread: [0.0002, 0.04, 0.01, 0.03],
+        };
+        assert_eq!(
+            still
+                .map_onto(&reference, FaceScale::Axes, "c", 1.0, 5)
+                .scale[0],
+            4.0
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Training on several corpora at once: a weight per corpus, and one common face
 //! ([`super::face_map`]) in the first corpus's face space.
 
-use super::face_map::{FaceMap, FaceStats};
+use super::face_map::{FaceMap, FaceScale, FaceStats};
 use super::prepare::PreparedClip;
 
 /// One corpus of a training mix.
@@ -61,7 +61,12 @@ pub fn describe(parts: &[MixPart], used: &[usize]) -> String {
 
 /// One face map per part: the identity for the first (the reference), the others onto it.
 /// `origin[i]` is the part of `prepared[i]`. A part without clips gets the identity.
-pub fn face_maps(prepared: &[PreparedClip], origin: &[usize], parts: &[MixPart]) -> Vec<FaceMap> {
+pub fn face_maps(
+    prepared: &[PreparedClip],
+    origin: &[usize],
+    parts: &[MixPart],
+    mode: FaceScale,
+) -> Vec<FaceMap> {
     let of = |k: usize| {
         prepared
             .iter()
@@ -78,7 +83,7 @@ pub fn face_maps(prepared: &[PreparedClip], origin: &[usize], parts: &[MixPart])
             if k == 0 || count(k) == 0 {
                 reference.identity(&part.name, part.weight, count(k))
             } else {
-                FaceStats::of(of(k)).map_onto(&reference, &part.name, part.weight, count(k))
+                FaceStats::of(of(k)).map_onto(&reference, mode, &part.name, part.weight, count(k))
             }
         })
         .collect()

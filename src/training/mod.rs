@@ -25,7 +25,7 @@ mod settings;
 mod tables;
 
 pub use augment::AugmentSettings;
-pub use face_map::FaceMap;
+pub use face_map::{FaceMap, FaceScale};
 pub use mix::MixPart;
 pub use prepare::{prepare_clip, PreparedClip};
 pub use refiner::RefineSettings;
@@ -128,7 +128,12 @@ pub fn train_mix(
     progress.finish_stage();
     let mut prepared = prepared;
     let face_maps = if parts.len() > 1 {
-        mix::face_maps(&prepared[..original_clips], origin, parts)
+        mix::face_maps(
+            &prepared[..original_clips],
+            origin,
+            parts,
+            settings.face_scale,
+        )
     } else {
         Vec::new()
     };

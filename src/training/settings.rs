@@ -50,6 +50,10 @@ pub struct TrainSettings {
     /// Beyond the paper: train on augmented copies of the clips as well (`super::augment`);
     /// `None` = the clips as they are.
     pub augment: Option<super::AugmentSettings>,
+    /// With several corpora: how each corpus's movements are scaled onto the first one's
+    /// (`super::FaceScale`; per axis by default).
+    #[serde(skip_serializing_if = "super::FaceScale::is_default")]
+    pub face_scale: super::FaceScale,
     /// Written by training, never read from a settings file: with several corpora, how each
     /// corpus's faces were mapped onto the first one's (`super::face_map`), estimated from
     /// the data. Empty for a single corpus.
@@ -79,6 +83,7 @@ impl Default for TrainSettings {
             seed: 2002,
             refine: None,
             augment: None,
+            face_scale: super::FaceScale::default(),
             face_maps: Vec::new(),
         }
     }
