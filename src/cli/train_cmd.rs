@@ -65,8 +65,8 @@ pub struct TrainArgs {
     /// Seed of the augmentation (with --augment or the settings file's `augment`).
     #[arg(long)]
     augment_seed: Option<u64>,
-    /// With several corpora: scale each corpus's movements onto the first one's per axis
-    /// (`axes`) or by one factor per region (`uniform`).
+    /// With several corpora: scale each corpus's movements onto the first one's by one factor
+    /// per region (`uniform`, the default) or per axis (`axes`).
     #[arg(long, value_enum)]
     face_scale: Option<FaceScaleArg>,
     /// Do not fit the refiners (the paper's model has none).

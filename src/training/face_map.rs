@@ -36,10 +36,11 @@ const MIN_SPREAD: f64 = 1e-4;
 #[serde(rename_all = "lowercase")]
 pub enum FaceScale {
     /// One scale per region and axis: each axis moves as far as the reference's does.
-    #[default]
     Axes,
     /// One scale per region for both axes (the RMS of the two): the corpus's own proportions of
-    /// sideways and vertical movement are kept.
+    /// sideways and vertical movement are kept. The default: with the articulatory corpus it
+    /// kept GRID's lip width (`docs/training.md`).
+    #[default]
     Uniform,
 }
 

@@ -51,7 +51,7 @@ pub struct TrainSettings {
     /// `None` = the clips as they are.
     pub augment: Option<super::AugmentSettings>,
     /// With several corpora: how each corpus's movements are scaled onto the first one's
-    /// (`super::FaceScale`; per axis by default).
+    /// (`super::FaceScale`; one factor per region by default).
     #[serde(skip_serializing_if = "super::FaceScale::is_default")]
     pub face_scale: super::FaceScale,
     /// Written by training, never read from a settings file: with several corpora, how each
