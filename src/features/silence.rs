@@ -123,6 +123,18 @@ impl EnergyHistogram {
         )
     }
 
+    /// The levels of the two modes the threshold lies between, quieter first (log-energy
+    /// units), or `None` with one mode or none.
+    pub fn two_modes(&mut self) -> Option<(f32, f32)> {
+        self.smooth();
+        two_modes_of(modes_of_smoothed(
+            &self.smoothed,
+            0..self.smoothed.len(),
+            &self.settings,
+            self.floor_db,
+        ))
+    }
+
     /// [`threshold`](Self::threshold) for a stream that has heard one mode only: that mode is
     /// taken for the noise floor whatever its level (see [`LoneMode::Noise`]).
     pub fn threshold_lone_noise(&mut self) -> f32 {
@@ -185,8 +197,22 @@ enum Modes {
     None,
     /// One mode, at this level (dB).
     Lone(f32),
-    /// Two well-separated modes: the threshold between them and the louder one's level (dB).
-    Two { threshold_db: f32, upper_db: f32 },
+    /// Two well-separated modes: the threshold between them and their levels (dB).
+    Two {
+        threshold_db: f32,
+        lower_db: f32,
+        upper_db: f32,
+    },
+}
+
+/// The levels of two modes, quieter first, in log-energy units.
+fn two_modes_of(modes: Modes) -> Option<(f32, f32)> {
+    match modes {
+        Modes::Two {
+            lower_db, upper_db, ..
+        } => Some((db_to_log_energy(lower_db), db_to_log_energy(upper_db))),
+        Modes::Lone(_) | Modes::None => None,
+    }
 }
 
 /// The modes of a smoothed histogram `h`, as [`threshold_from_smoothed`] reads them.
@@ -239,6 +265,7 @@ fn modes_of_smoothed(
             let secondary_db = peak_db(h, i, s.bin_db, floor_db);
             Modes::Two {
                 threshold_db: 0.5 * (primary_db + secondary_db),
+                lower_db: primary_db.min(secondary_db),
                 upper_db: primary_db.max(secondary_db),
             }
         }
@@ -372,17 +399,16 @@ impl FadingHistogram {
         ))
     }
 
-    /// The threshold between two well-separated modes and the level of the louder one
+    /// The levels of the two well-separated modes the threshold lies between, quieter first
     /// (log-energy units), or `None` while the frames counted form one mode or none: what the
     /// histogram says on its own, without the lone-mode rules.
     pub fn two_modes(&self) -> Option<(f32, f32)> {
-        match modes_of_smoothed(&self.smoothed, self.scan(), &self.settings, self.floor_db) {
-            Modes::Two {
-                threshold_db,
-                upper_db,
-            } => Some((db_to_log_energy(threshold_db), db_to_log_energy(upper_db))),
-            Modes::Lone(_) | Modes::None => None,
-        }
+        two_modes_of(modes_of_smoothed(
+            &self.smoothed,
+            self.scan(),
+            &self.settings,
+            self.floor_db,
+        ))
     }
 
     /// Becomes a copy of `other` (a histogram of the same front end, so of the same size)

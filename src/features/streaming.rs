@@ -91,6 +91,8 @@ struct NormState {
     recent_decay: f32,
     /// Frames at or above the threshold of their time, since the stream started.
     voiced_heard: u64,
+    /// The quieter of the two modes the calibration's threshold lies between (the pauses).
+    calibrated_floor: Option<f32>,
     calibration: Vec<RawFrame>,
     running: RunningMeans,
     warmup_frames: u64,
@@ -149,6 +151,7 @@ impl NormState {
             recent: FadingHistogram::new(cfg),
             recent_decay: libm::expf(-1.0 / (RECENT_SECONDS * frames_per_second) as f32),
             voiced_heard: 0,
+            calibrated_floor: None,
             calibration: Vec::with_capacity(calibration_capacity),
             running: RunningMeans::new(1),
             warmup_frames,
@@ -165,6 +168,7 @@ impl NormState {
         self.fading.clear();
         self.recent.clear();
         self.voiced_heard = 0;
+        self.calibrated_floor = None;
         self.calibration.clear();
         self.frames_seen = 0;
         self.calibrating_until = match self.mode {
@@ -220,6 +224,7 @@ impl NormState {
                 if let Some(shift) = self.level_change() {
                     self.threshold += shift;
                     self.means[0] += shift;
+                    self.calibrated_floor = self.calibrated_floor.map(|f| f + shift);
                 }
                 return;
             }
@@ -266,20 +271,28 @@ impl NormState {
     }
 
     /// Every few frames, once the stream has heard [`LEVEL_MIN_VOICED_FRAMES`] voiced frames,
-    /// looks for a sudden drop of level: the recent frames form two modes
-    /// (speech and pauses) that both lie under the learnt threshold, and the threshold between
-    /// them is [`LEVEL_CHANGE_DB`] or more below it. Returns the shift of the threshold
+    /// looks for a sudden drop of level: the recent frames form two modes (speech and pauses)
+    /// that both lie under the learnt threshold, the quieter one at least [`LEVEL_CHANGE_DB`]
+    /// under the quieter mode the threshold was learnt from (the old pauses), and the threshold
+    /// between them that far below the learnt one. Returns the shift of the threshold
     /// (log-energy units, negative). Speech that merely got softer keeps its louder mode above
-    /// the threshold; a pause or digital silence has one mode or none; a rise of level needs
-    /// no help (the louder frames are voiced and the learnt statistics follow them).
+    /// the threshold; a pause has one mode at the old floor or none; a threshold from the
+    /// one-mode rule has no floor to drop from; a rise of level needs no help (the louder
+    /// frames are voiced and the learnt statistics follow them).
     fn level_change(&self) -> Option<f32> {
         if self.frames_seen % LEVEL_CHECK_FRAMES != 0 || self.voiced_heard < LEVEL_MIN_VOICED_FRAMES
         {
             return None;
         }
-        let (recent, upper) = self.recent.two_modes()?;
-        let shift = recent - self.threshold;
-        (upper < self.threshold && shift <= -db_to_log_energy(LEVEL_CHANGE_DB)).then_some(shift)
+        let floor = match self.mode {
+            Mode::Adaptive { .. } => self.fading.two_modes()?.0,
+            Mode::Calibrated => self.calibrated_floor?,
+            Mode::Fixed | Mode::Calibrate { .. } => return None,
+        };
+        let (lower, upper) = self.recent.two_modes()?;
+        let shift = 0.5 * (lower + upper) - self.threshold;
+        let change = db_to_log_energy(LEVEL_CHANGE_DB);
+        (upper < self.threshold && lower <= floor - change && shift <= -change).then_some(shift)
     }
 
     /// Updates the running means with `raw` (against the threshold just updated) and the
@@ -315,6 +328,7 @@ impl NormState {
     fn finish_calibration(&mut self) {
         if matches!(self.mode, Mode::Calibrate { .. }) && !self.calibration.is_empty() {
             self.threshold = self.histogram.threshold();
+            self.calibrated_floor = self.histogram.two_modes().map(|(lower, _)| lower);
             self.means =
                 compute_means_with_threshold(&self.calibration, self.threshold, self.scope);
             let spread = compute_spread_with_threshold(
