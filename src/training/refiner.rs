@@ -151,7 +151,10 @@ pub(super) fn speaker_calibration(
 ) -> Option<Normalisation> {
     let other = (1..clips.len())
         .map(|k| (i + clips.len() - k) % clips.len())
-        .find(|&k| clips[k].info.speaker == clips[i].info.speaker)
+        // A corpus weight above 1 repeats clips: a clip never calibrates its own copy.
+        .find(|&k| {
+            clips[k].info.speaker == clips[i].info.speaker && clips[k].info.id != clips[i].info.id
+        })
         .unwrap_or(i);
     let cal = &clips[other];
     let a = features::analyse(&cal.audio.samples, cal.audio.sample_rate, &model.frontend).ok()?;
