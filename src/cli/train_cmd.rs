@@ -65,6 +65,10 @@ pub struct TrainArgs {
     /// Seed of the augmentation (with --augment or the settings file's `augment`).
     #[arg(long)]
     augment_seed: Option<u64>,
+    /// Front end: divide the features by their per-stream standard deviations as well as
+    /// subtracting their means (cepstral mean and variance normalisation; model format 4).
+    #[arg(long)]
+    normalise_variance: bool,
     /// With several corpora: scale each corpus's movements onto the first one's by one factor
     /// per region (`uniform`, the default) or per axis (`axes`).
     #[arg(long, value_enum)]
@@ -222,6 +226,9 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
                 .into(),
         )),
+    }
+    if args.normalise_variance {
+        s.frontend.normalise_variance = true;
     }
     if let Some(mode) = args.face_scale {
         s.face_scale = match mode {

@@ -269,7 +269,7 @@ pub fn train_mix(
         prepared
             .iter()
             .filter(|p| p.any_voiced)
-            .map(|p| (p.means, p.threshold)),
+            .map(|p| (p.means, p.threshold, p.spread)),
     );
     model
         .validate()
