@@ -563,8 +563,11 @@ fn run_criterion(input: &Input, model: Option<&Model>) {
             group.bench_with_input(BenchmarkId::new(key, rate), clip, |b, s| {
                 b.iter(|| {
                     let mut faces = 0usize;
+                    // The live stream, so the 10 ms grid's faces are part of the cost.
                     for block in s.chunks(QUANTUM) {
-                        synth.push(block, &mut |_| faces += 1);
+                        synth.push_live(block, &mut |f: &LiveFace| {
+                            faces += usize::from(f.kind == FaceKind::Decision)
+                        });
                     }
                     faces
                 })
