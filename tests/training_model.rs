@@ -562,13 +562,14 @@ fn version_1_to_3_model_files_still_load() {
     }
     // The current version keeps the priors, with their variances.
     assert_eq!(from_bytes(&f.bytes).unwrap().priors, f.model.priors);
-    // The committed default model is a version-3 file: it loads without variance
-    // normalisation, its priors' variances read as ones (unused).
+    // The committed default model is written by this version, with mean normalisation only
+    // and the priors' variances of its training voice.
     let default = include_bytes!("../models/default.lsm");
-    assert_eq!(u16::from_le_bytes([default[4], default[5]]), 3);
-    let model = from_bytes(default).expect("the version-3 default model loads");
+    assert_eq!(u16::from_le_bytes([default[4], default[5]]), FORMAT_VERSION);
+    let model = from_bytes(default).expect("the default model loads");
     assert!(!model.frontend.normalise_variance);
-    assert_eq!(model.priors.expect("priors").variances, [1.0; 13]);
+    let variances = model.priors.expect("priors").variances;
+    assert!(variances.iter().all(|&v| v > 0.0), "{variances:?}");
 }
 
 #[test]
