@@ -29,7 +29,8 @@ export function soakSummary(b) {
   const reps = b?.soak?.reports;
   if (!reps?.length) return null;
   const perFace = b.sampleRate * 0.04;
-  const lags = reps.map((r) => Math.floor((r.quanta * 128) / perFace) - r.faces);
+  // Decisions against the audio consumed; runs recorded before `decisions` existed count faces.
+  const lags = reps.map((r) => Math.floor((r.quanta * 128) / perFace) - (r.decisions ?? r.faces));
   const last = reps[reps.length - 1];
   const seconds = (last.quanta * 128) / b.sampleRate;
   return {

@@ -17,7 +17,11 @@ export function initOurs(module) {
   return ourWasm;
 }
 
-/** lipsync-hmm: `LiveSynth` in wasm, one face per 40 ms; opening = inner lip height. */
+/**
+ * lipsync-hmm: `LiveSynth` in wasm, a decision per 40 ms and provisional faces between them;
+ * opening = inner lip height. `decisionCount` counts the 40 ms decisions alone, the clock the
+ * soak checks the faces against.
+ */
 export class OurEngine {
   constructor(module, modelBytes, rate, smooth = true) {
     this.wasm = initOurs(module);
@@ -25,6 +29,7 @@ export class OurEngine {
     this.stride = faceStride();
     this.capacity = this.synth.input_capacity();
     this.faceCount = 0;
+    this.decisionCount = 0;
     this.lastOpening = 0;
     this.views();
   }
@@ -38,6 +43,7 @@ export class OurEngine {
   reset() {
     this.synth.reset();
     this.faceCount = 0;
+    this.decisionCount = 0;
     this.lastOpening = 0;
   }
 
@@ -47,6 +53,8 @@ export class OurEngine {
     const n = this.synth.process(block.length);
     if (n > 0) {
       this.faceCount += n;
+      // The last number of a record is its kind: 0 a decision, 1 a provisional face.
+      for (let i = 0; i < n; i++) if (this.faces[(i + 1) * this.stride - 1] === 0) this.decisionCount++;
       this.lastOpening = this.faces[(n - 1) * this.stride + 1];
     }
     return n;

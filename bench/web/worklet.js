@@ -89,6 +89,7 @@ class BenchProcessor extends AudioWorkletProcessor {
         frame: currentFrame - live.started,
         quanta: live.quanta,
         faces: this.ours.faceCount,
+        decisions: this.ours.decisionCount,
         cpuMs: live.cpuMs,
         memoryBytes: this.ours.memoryBytes(),
         dropped: this.ours.dropped(),

@@ -257,12 +257,7 @@ impl LiveSynth {
     /// at [`faces_ptr`](Self::faces_ptr). A `len` beyond the buffer is clamped and counted in
     /// [`dropped`](Self::dropped), so the audio thread never sees an exception.
     pub fn process(&mut self, len: usize) -> usize {
-        let len = if len > self.input.len() {
-            self.dropped = self.dropped.saturating_add(1);
-            self.input.len()
-        } else {
-            len
-        };
+        let len = super::clamp_to_buffer(len, self.input.len(), &mut self.dropped);
         self.face_count = 0;
         let faces = &mut self.faces;
         let count = &mut self.face_count;

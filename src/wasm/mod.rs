@@ -32,6 +32,17 @@ pub fn sample_rate_range() -> Vec<u32> {
 /// ever needs, so callers may batch blocks if they like.
 pub const LEVEL_INPUT_CAPACITY: usize = 4096;
 
+/// The part of a `len`-sample request an input buffer of `capacity` holds; a request beyond it
+/// is counted in `dropped`, so audio-thread calls clamp instead of throwing.
+pub(crate) fn clamp_to_buffer(len: usize, capacity: usize, dropped: &mut u32) -> usize {
+    if len > capacity {
+        *dropped = dropped.saturating_add(1);
+        capacity
+    } else {
+        len
+    }
+}
+
 /// Streaming 10 ms RMS meter for the AudioWorklet (see [`RmsMeter`]).
 #[wasm_bindgen]
 pub struct LevelMeter {
@@ -68,12 +79,7 @@ impl LevelMeter {
     /// exception, and a plain number costs no allocation per call (a `Result` would come back
     /// to JavaScript as a fresh array).
     pub fn process(&mut self, len: usize) -> usize {
-        let len = if len > self.input.len() {
-            self.dropped = self.dropped.saturating_add(1);
-            self.input.len()
-        } else {
-            len
-        };
+        let len = clamp_to_buffer(len, self.input.len(), &mut self.dropped);
         self.process_block(len)
     }
 
