@@ -26,9 +26,13 @@ fn speech() -> (Vec<f32>, u32) {
     (samples, rate)
 }
 
+/// A stream with the worklet's options.
+fn live_synth(model: &Model, rate: u32, norm: Normalisation) -> RealtimeSynth {
+    RealtimeSynth::new(model.clone(), rate, norm, RealtimeOptions::live()).expect("synth")
+}
+
 fn live(model: &Model, samples: &[f32], rate: u32, norm: Normalisation) -> Vec<LiveFace> {
-    let mut synth =
-        RealtimeSynth::new(model.clone(), rate, norm, RealtimeOptions::live()).expect("synth");
+    let mut synth = live_synth(model, rate, norm);
     let mut faces = Vec::new();
     for block in samples.chunks(128) {
         synth.push_live(block, &mut |f: &LiveFace| faces.push(*f));
@@ -112,13 +116,7 @@ fn the_fine_stream_keeps_the_decisions_and_fills_the_10_ms_grid() {
         .map(|f| f.face)
         .collect();
     // The decisions are the 25 fps track of the decisions-only stream, bit for bit.
-    let mut synth = RealtimeSynth::new(
-        model.clone(),
-        rate,
-        realtime::adaptive(),
-        RealtimeOptions::live(),
-    )
-    .expect("synth");
+    let mut synth = live_synth(&model, rate, realtime::adaptive());
     let mut track = Vec::new();
     for block in samples.chunks(128) {
         synth.push(block, &mut |f| track.push(*f));
@@ -148,13 +146,7 @@ fn the_fine_stream_keeps_the_decisions_and_fills_the_10_ms_grid() {
         "provisional faces move the mouth: {moved} of {provisional}"
     );
     // Block sizes do not matter, and the same input gives the same stream.
-    let mut synth = RealtimeSynth::new(
-        model.clone(),
-        rate,
-        realtime::adaptive(),
-        RealtimeOptions::live(),
-    )
-    .expect("synth");
+    let mut synth = live_synth(&model, rate, realtime::adaptive());
     let mut odd = Vec::new();
     for block in samples.chunks(37) {
         synth.push_live(block, &mut |f: &LiveFace| odd.push(*f));

@@ -582,7 +582,7 @@ fn a_variance_normalised_model_trains_and_round_trips() {
     let (model, _) = train(&clips, "synthetic", &s, &SilentProgress).unwrap();
     assert!(model.frontend.normalise_variance);
     let priors = model.priors.clone().expect("priors");
-    // The clips' voiced spread of log energy and c1, not the placeholder ones.
+    // The clips' voiced spread of log energy and c1, not the ones a version-3 file reads as.
     assert!(
         priors.variances.iter().all(|&v| v > 0.0 && v != 1.0),
         "{priors:?}"
