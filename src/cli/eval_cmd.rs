@@ -66,6 +66,21 @@ pub struct EvalArgs {
     /// Score the real-time rows only (warm and cold; no offline modes, no baselines).
     #[arg(long)]
     realtime_only: bool,
+    /// Vocal-tract-length normalisation: search the front end's frequency warp over each clip
+    /// by the model's likelihood (`likelihood`) or the codebooks' distortion (`distortion`),
+    /// or use a fixed warp factor (e.g. `1.1`); `off` is the paper (no warp). The offline
+    /// modes and the warm real-time row use the searched warp.
+    #[arg(long, default_value = "off", value_parser = options::vtln)]
+    vtln: options::Vtln,
+    /// With `--vtln likelihood|distortion`: how much better than no warp a warp must fit, per
+    /// voiced frame and per step of the warp grid away from 1.
+    #[arg(long, default_value_t = 0.0, value_parser = options::non_negative)]
+    vtln_prior: f32,
+    /// Write, for the clean clips and each `--conditions` condition, every clip's fit under
+    /// every warp of the search grid (both criteria) and the exact offline lip-height r it gives,
+    /// as JSON: the table the VTLN's criterion and prior are chosen on (a validation split).
+    #[arg(long, value_name = "FILE")]
+    vtln_table: Option<PathBuf>,
     /// Also score the held-out clips transformed: a comma-separated list of conditions
     /// (`clean`, `warp:F`, `pitch:CENTS`, `telephone`, `room:RT60:DRR`, `white:SNR`,
     /// `babble:SNR`, `gain:DB`) or `standard` (docs/training.md); prints a table of exact
@@ -91,6 +106,62 @@ pub struct EvalArgs {
     /// Write the full report as JSON.
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+/// How often each warp was chosen, and what the search cost against one exact decode.
+fn warp_summary(report: &EvalReport) -> String {
+    let mut counts: Vec<(f32, usize)> = Vec::new();
+    for &w in &report.warps {
+        match counts.iter_mut().find(|c| c.0 == w) {
+            Some(c) => c.1 += 1,
+            None => counts.push((w, 1)),
+        }
+    }
+    counts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let listed: Vec<String> = counts.iter().map(|(w, n)| format!("{w:.3} x{n}")).collect();
+    format!(
+        "vtln: warps chosen {}; search {:.1} s = {:.2}x the exact decode ({:.1} s)",
+        listed.join(", "),
+        report.warp_search_seconds,
+        report.warp_search_seconds / report.exact_decode_seconds.max(1e-9),
+        report.exact_decode_seconds
+    )
+}
+
+/// `--vtln-table`: the clean clips, then each condition.
+fn write_warp_table(
+    model: &crate::model::Model,
+    test: &[Clip],
+    conditions: &[Condition],
+    args: &EvalArgs,
+    settings: &EvalSettings,
+    path: &std::path::Path,
+) -> Result<(), CliError> {
+    #[derive(serde::Serialize)]
+    struct Table {
+        condition: String,
+        rows: Vec<crate::eval::warp_table::WarpRow>,
+    }
+    let search = crate::decoding::WarpSearch::recommended();
+    let mut tables = Vec::new();
+    let mut names = vec![Condition::Clean];
+    names.extend(conditions.iter().filter(|c| **c != Condition::Clean).cloned());
+    for condition in names {
+        let clips = if condition == Condition::Clean {
+            test.to_vec()
+        } else {
+            condition.apply(test, args.condition_seed)
+        };
+        let rows = crate::eval::warp_table::warp_table(model, &clips, settings, &search)
+            .map_err(|e| CliError::Message(format!("--vtln-table, condition {condition}: {e}")))?;
+        eprintln!("vtln table: {condition} done");
+        tables.push(Table {
+            condition: condition.to_string(),
+            rows,
+        });
+    }
+    let json = serde_json::to_string(&tables).map_err(|e| CliError::Message(e.to_string()))?;
+    std::fs::write(path, json).map_err(|e| CliError::at(path, e))
 }
 
 fn keep_language(clips: Vec<Clip>, filter: &Option<String>) -> Vec<Clip> {
@@ -163,6 +234,9 @@ fn score_conditions(
         };
         let (exact, width) = lip_r(&report, EvalMode::ExactOffline);
         let (realtime, _) = lip_r(&report, EvalMode::Realtime);
+        if !report.warps.is_empty() {
+            eprintln!("condition {condition}: {}", warp_summary(&report));
+        }
         eprintln!(
             "condition {}/{} {condition}: exact {exact:.3}, real time {realtime:.3} ({:.1} s)",
             k + 1,
@@ -229,6 +303,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         threshold_offset_db: args.threshold_offset,
         refine: !args.no_refine,
         realtime_only: args.realtime_only,
+        vtln: args.vtln.search(f64::from(args.vtln_prior)),
         ..EvalSettings::default()
     };
     let mut settings = settings;
@@ -262,6 +337,9 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             s.mode, s.lip_height_r, s.lip_width_r, s.rmse, s.sources[0], s.sources[1], s.sources[2]
         );
     }
+    if !report.warps.is_empty() {
+        println!("{}", warp_summary(&report));
+    }
     let cold = &report.cold_start;
     println!(
         "cold start: first voiced face {:.1} ms after the first voiced frame (median; p90 {:.1}, max {:.1}); {} clips never voiced",
@@ -283,6 +361,9 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     }
     if !args.cross_corpus.is_empty() {
         cross_corpus(&model, &args, &settings)?;
+    }
+    if let Some(path) = &args.vtln_table {
+        write_warp_table(&model, &test, &conditions, &args, &settings, path)?;
     }
     Ok(())
 }

@@ -2,7 +2,53 @@
 //! would otherwise be ignored or give a meaningless result, and says what it accepts. clap turns
 //! the returned message into `error: invalid value 'X' for '--opt <..>': MESSAGE` and exit 2.
 
+use crate::decoding::{WarpCriterion, WarpSearch};
 use crate::smoothing::SmoothingSettings;
+
+/// `--vtln`: vocal-tract-length normalisation at decode time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Vtln {
+    /// No warp (the paper).
+    Off,
+    /// The warp searched over the recording with this criterion.
+    Search(WarpCriterion),
+    /// This warp, not searched.
+    Fixed(f32),
+}
+
+impl Vtln {
+    /// The search to run (`None` for `off`), with `prior` per grid step.
+    pub(crate) fn search(self, prior: f64) -> Option<WarpSearch> {
+        match self {
+            Vtln::Off => None,
+            Vtln::Search(criterion) => Some(WarpSearch {
+                criterion,
+                prior,
+                ..WarpSearch::recommended()
+            }),
+            Vtln::Fixed(w) => Some(WarpSearch {
+                warps: vec![w],
+                ..WarpSearch::recommended()
+            }),
+        }
+    }
+}
+
+/// `off`, `likelihood`, `distortion`, or a fixed warp factor in the front end's range.
+pub(crate) fn vtln(text: &str) -> Result<Vtln, String> {
+    match text.trim() {
+        "off" => Ok(Vtln::Off),
+        "likelihood" => Ok(Vtln::Search(WarpCriterion::Likelihood)),
+        "distortion" => Ok(Vtln::Search(WarpCriterion::Distortion)),
+        other => {
+            let w: f32 = other.parse().map_err(|_| {
+                format!("'{text}' is none of off, likelihood, distortion or a warp factor")
+            })?;
+            crate::features::check_warp(w).map_err(|e| e.to_string())?;
+            Ok(Vtln::Fixed(w))
+        }
+    }
+}
 
 /// A finite number of at least 0 (soft-output temperatures, weights, thresholds).
 pub(crate) fn non_negative(text: &str) -> Result<f32, String> {
@@ -98,6 +144,23 @@ mod tests {
         assert_eq!(finite("-6"), Ok(-6.0));
         assert!(calibration_seconds("0").unwrap_err().contains("0.1..=600"));
         assert_eq!(calibration_seconds("3"), Ok(3.0));
+    }
+
+    #[test]
+    fn vtln_takes_a_criterion_or_a_warp() {
+        assert_eq!(vtln("off"), Ok(Vtln::Off));
+        assert_eq!(
+            vtln("likelihood"),
+            Ok(Vtln::Search(WarpCriterion::Likelihood))
+        );
+        assert_eq!(
+            vtln("distortion"),
+            Ok(Vtln::Search(WarpCriterion::Distortion))
+        );
+        assert_eq!(vtln("1.1"), Ok(Vtln::Fixed(1.1)));
+        assert!(vtln("fast").unwrap_err().contains("none of off"));
+        assert!(vtln("9").unwrap_err().contains("warp"));
+        assert!(vtln("NaN").unwrap_err().contains("warp"));
     }
 
     #[test]

@@ -10,13 +10,17 @@ pub mod offline;
 pub mod process_path;
 pub mod realtime;
 pub mod search;
+pub mod warp_search;
 
 pub use crate::face::{FaceFrame, Source, FRAMES_PER_FACE};
 use serde::{Deserialize, Serialize};
 
 pub use fine::{FaceKind, LiveFace, ProvisionalInputs};
-pub use offline::{synthesize, synthesize_with_progress, SynthError, Track};
+pub use offline::{synthesize, synthesize_analysis, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
+pub use warp_search::{
+    choose_warp, search_warp, synthesize_warped, WarpChoice, WarpCriterion, WarpMode, WarpSearch,
+};
 pub use realtime::{
     run_realtime, run_realtime_with_features, RealtimeDecoder, RealtimeOptions, RealtimeSynth,
 };

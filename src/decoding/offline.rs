@@ -193,14 +193,29 @@ pub fn synthesize_with_progress(
     progress: &mut dyn FnMut(f32),
 ) -> Result<Track, SynthError> {
     let analysis = features::analyse(samples, sample_rate, &model.frontend)?;
-    if analysis.features.is_empty() {
-        return Err(SynthError::TooShort {
+    synthesize_analysis(model, &analysis, decode, smoothing, progress).ok_or(
+        SynthError::TooShort {
             samples: samples.len(),
             sample_rate,
-        });
+        },
+    )
+}
+
+/// The rest of [`synthesize_with_progress`] once the recording is analysed (with the model's
+/// front end, possibly under a frequency warp: `crate::decoding::warp_search`); `None` when the
+/// analysis has no frame.
+pub fn synthesize_analysis(
+    model: &Model,
+    analysis: &Analysis,
+    decode: &DecodeSettings,
+    smoothing: &SmoothingSettings,
+    progress: &mut dyn FnMut(f32),
+) -> Option<Track> {
+    if analysis.features.is_empty() {
+        return None;
     }
-    let symbols = face_symbols(model, &analysis);
-    let voiced_faces = voiced_faces(&analysis, symbols.len() / FRAMES_PER_FACE, decode);
+    let symbols = face_symbols(model, analysis);
+    let voiced_faces = voiced_faces(analysis, symbols.len() / FRAMES_PER_FACE, decode);
     let mut frames = decode_symbols(model, decode, &symbols, &voiced_faces, progress);
     let unsmoothed: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
     let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
@@ -217,7 +232,7 @@ pub fn synthesize_with_progress(
         let features = crate::refine::face_features(&analysis.features, frames.len());
         crate::refine::refine_frames(refiner, &features, &mut frames);
     }
-    Ok(Track {
+    Some(Track {
         frames,
         unsmoothed,
         threshold: analysis.threshold,

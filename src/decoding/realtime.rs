@@ -62,6 +62,10 @@ pub struct RealtimeOptions {
     /// early, for a faster onset (`decoding::fine`). Costs one more decoding per 40 ms.
     /// `false` = the maps' estimate after every frame.
     pub tentative_decisions: bool,
+    /// Beyond the paper: the front end's frequency warp (vocal-tract-length normalisation,
+    /// `features::vtln`, e.g. the one `decoding::warp_search` chose for the recording);
+    /// 1 = none, the paper.
+    pub warp: f32,
 }
 
 impl Default for RealtimeOptions {
@@ -78,6 +82,7 @@ impl Default for RealtimeOptions {
             refine: false,
             fine_grid: false,
             tentative_decisions: false,
+            warp: 1.0,
         }
     }
 }
@@ -435,6 +440,9 @@ impl RealtimeSynth {
             normalisation,
             model.priors.clone(),
         )?;
+        if options.warp != 1.0 {
+            frontend.set_warp(options.warp)?;
+        }
         let cfg = &model.frontend;
         let heard_past_step_ms = if options.early_faces {
             frontend.set_emit_groups(FRAMES_PER_FACE);

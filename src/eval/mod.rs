@@ -7,6 +7,7 @@ pub mod conditions;
 pub mod cross_corpus;
 mod metrics;
 mod runner;
+pub mod warp_table;
 
 pub use conditions::Condition;
 pub use metrics::{pearson, score_clip, ClipScore, ModeSummary};

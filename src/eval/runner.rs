@@ -4,8 +4,8 @@ use super::baselines::{EnergyBaseline, NearestBaseline, RidgeBaseline};
 use super::metrics::{score_clip, ClipScore, ModeSummary};
 use crate::corpus::Clip;
 use crate::decoding::{
-    run_realtime, synthesize, DecodeSettings, FaceKind, LiveFace, RealtimeOptions, RealtimeSynth,
-    SearchKind, Source, SynthError,
+    run_realtime, search_warp, synthesize_warped, DecodeSettings, FaceKind, LiveFace,
+    RealtimeOptions, RealtimeSynth, SearchKind, Source, SynthError, WarpMode, WarpSearch,
 };
 use crate::face::FaceFrame;
 use crate::face::FaceShape;
@@ -102,6 +102,10 @@ pub struct EvalSettings {
     pub realtime_only: bool,
     /// Score the paper's bounded offline search as well as the exact one.
     pub paper_offline: bool,
+    /// Beyond the paper: vocal-tract-length normalisation, the warp searched over each clip
+    /// (`decoding::warp_search`) and used by the offline modes and the warm real-time row
+    /// (file mode); `None` = no warp, the paper.
+    pub vtln: Option<WarpSearch>,
 }
 
 impl Default for EvalSettings {
@@ -122,6 +126,7 @@ impl Default for EvalSettings {
             refine: false,
             realtime_only: false,
             paper_offline: true,
+            vtln: None,
         }
     }
 }
@@ -162,6 +167,13 @@ pub struct EvalReport {
     pub clips: Vec<(String, Vec<ClipScore>)>,
     /// How soon the cold real-time stream shows voice.
     pub cold_start: ColdStart,
+    /// With [`EvalSettings::vtln`]: the warp chosen for each clip, in clip order.
+    pub warps: Vec<f32>,
+    /// With [`EvalSettings::vtln`]: seconds spent searching the warps and decoding the clips
+    /// once with the exact search (summed over the clips, wall time).
+    pub warp_search_seconds: f64,
+    /// Seconds spent decoding the clips with the exact search (summed over the clips).
+    pub exact_decode_seconds: f64,
 }
 
 /// The real-time decoder on each clip alone from a cold start: from the end of the first
@@ -231,6 +243,37 @@ pub fn evaluate(
                 .collect::<Vec<_>>(),
         )
     };
+    let search_decode = DecodeSettings {
+        voiced_min: settings.voiced_min,
+        bridge_faces: settings.bridge_faces,
+        threshold_offset_db: settings.threshold_offset_db,
+        ..DecodeSettings::default()
+    };
+    let searched: Vec<(f32, f64)> = match &settings.vtln {
+        None => vec![(1.0, 0.0); test.len()],
+        Some(search) => (0..test.len())
+            .into_par_iter()
+            .map(|i| {
+                let c = &test[i];
+                let started = std::time::Instant::now();
+                let (choice, _) = search_warp(
+                    model,
+                    &c.audio.samples,
+                    c.audio.sample_rate,
+                    search,
+                    &search_decode,
+                )
+                .map_err(|source| EvalError::Synth {
+                    clip: c.info.id.clone(),
+                    source,
+                })?;
+                Ok((choice.warp, started.elapsed().as_secs_f64()))
+            })
+            .collect::<Result<_, EvalError>>()?,
+    };
+    let warps: Vec<f32> = searched.iter().map(|w| w.0).collect();
+    let warp_search_seconds: f64 = searched.iter().map(|w| w.1).sum();
+    let mut exact_decode_seconds = 0.0;
     let offline_modes: &[EvalMode] = if settings.realtime_only {
         &[]
     } else if settings.paper_offline {
@@ -252,14 +295,16 @@ pub fn evaluate(
             refine: settings.refine,
             ..DecodeSettings::default()
         };
-        let scores: Vec<ClipScore> = (0..test.len())
+        let timed: Vec<(ClipScore, f64)> = (0..test.len())
             .into_par_iter()
             .map(|i| {
                 let c = &test[i];
-                let track = synthesize(
+                let started = std::time::Instant::now();
+                let (track, _) = synthesize_warped(
                     model,
                     &c.audio.samples,
                     c.audio.sample_rate,
+                    WarpMode::Fixed(warps[i]),
                     &decode,
                     &settings.smoothing,
                 )
@@ -267,12 +312,16 @@ pub fn evaluate(
                     clip: c.info.id.clone(),
                     source,
                 })?;
+                let seconds = started.elapsed().as_secs_f64();
                 let shapes: Vec<FaceShape> = track.frames.iter().map(|f| f.shape).collect();
                 let sources: Vec<Source> = track.frames.iter().map(|f| f.source).collect();
-                Ok(score(i, &shapes, Some(&sources)))
+                Ok((score(i, &shapes, Some(&sources)), seconds))
             })
             .collect::<Result<_, EvalError>>()?;
-        per_mode.push((mode, scores));
+        if mode == EvalMode::ExactOffline {
+            exact_decode_seconds = timed.iter().map(|t| t.1).sum();
+        }
+        per_mode.push((mode, timed.into_iter().map(|t| t.0).collect()));
     }
     let warm: Vec<ClipScore> = (0..test.len())
         .into_par_iter()
@@ -280,14 +329,17 @@ pub fn evaluate(
             let c = &test[i];
             let norm = match &settings.realtime_normalisation {
                 Some(n) => n.clone(),
-                None => calibration_from(test, i, &model.frontend)?,
+                None => calibration_from(test, i, &model.frontend, warps[i])?,
             };
             let frames = run_realtime(
                 model,
                 &c.audio.samples,
                 c.audio.sample_rate,
                 norm,
-                realtime_options(settings),
+                RealtimeOptions {
+                    warp: warps[i],
+                    ..realtime_options(settings)
+                },
             )
             .map_err(|source| EvalError::Realtime {
                 clip: c.info.id.clone(),
@@ -344,6 +396,13 @@ pub fn evaluate(
             .map(|(m, s)| (m.name().to_string(), s))
             .collect(),
         cold_start: ColdStart::of(&lags),
+        warps: if settings.vtln.is_some() {
+            warps
+        } else {
+            Vec::new()
+        },
+        warp_search_seconds,
+        exact_decode_seconds,
     })
 }
 
@@ -424,11 +483,12 @@ fn realtime_options(settings: &EvalSettings) -> RealtimeOptions {
 }
 
 /// Fixed normalisation measured on the previous test clip of the same speaker (wrapping around),
-/// as a user's calibration before speaking would be.
+/// as a user's calibration before speaking would be, under the scored clip's `warp`.
 fn calibration_from(
     test: &[Clip],
     i: usize,
     cfg: &features::FrontEndConfig,
+    warp: f32,
 ) -> Result<Normalisation, EvalError> {
     let speaker = &test[i].info.speaker;
     let n = test.len();
@@ -437,7 +497,7 @@ fn calibration_from(
         .find(|&k| &test[k].info.speaker == speaker)
         .unwrap_or(i);
     let c = &test[other];
-    let a = features::analyse(&c.audio.samples, c.audio.sample_rate, cfg).map_err(|source| {
+    let a = features::analyse_warped(&c.audio.samples, c.audio.sample_rate, cfg, warp).map_err(|source| {
         EvalError::Realtime {
             clip: c.info.id.clone(),
             source,

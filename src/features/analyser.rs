@@ -10,7 +10,7 @@
 
 use super::config::FrontEndConfig;
 use super::fft::RealPowerSpectrum;
-use super::filterbank::{cepstral_matrix, FilterBank};
+use super::filterbank::{cepstral_matrix, Band, FilterBank};
 use super::timing::FrameTiming;
 use super::{RawFrame, RAW_DIMS};
 use crate::kernels::dot;
@@ -104,7 +104,17 @@ pub struct FrameAnalyser {
     spectrum: RealPowerSpectrum,
     frame: Vec<f32>,
     power: Vec<f32>,
-    bank: FilterBank,
+    /// Weights that turn the power spectrum into the energy (no warp applies to it).
+    energy_weights: Vec<f32>,
+    /// The bands of every candidate warp (vocal-tract-length normalisation), `warp_bands[i]`
+    /// for `warps[i]`; `analyse` uses `warp_bands[active_warp]`.
+    warps: Vec<f32>,
+    warp_bands: Vec<Vec<Band>>,
+    active_warp: usize,
+    /// `1 / sum w^2` and the log energy of the last analysed frame, for
+    /// [`FrameAnalyser::candidate_frames`].
+    last_inverse_power: f32,
+    last_log_energy: f32,
     log_mel: Vec<f32>,
     cepstra: Vec<f32>,
     floor: f32,
@@ -117,19 +127,36 @@ pub struct FrameAnalyser {
 impl FrameAnalyser {
     /// An analyser for `sample_rate`; the configuration must already be validated.
     pub fn new(sample_rate: u32, cfg: &FrontEndConfig) -> Self {
+        Self::with_warps(sample_rate, cfg, &[1.0], 0)
+    }
+
+    /// An analyser that can compute its frames under each of the frequency warps `warps`
+    /// (vocal-tract-length normalisation, [`super::vtln`]) from one FFT: `analyse` uses
+    /// `warps[active]`, [`candidate_frames`](Self::candidate_frames) gives every warp's frame.
+    /// The warps must already be checked ([`super::vtln::check_warp`]) and `warps` non-empty.
+    pub fn with_warps(
+        sample_rate: u32,
+        cfg: &FrontEndConfig,
+        warps: &[f32],
+        active: usize,
+    ) -> Self {
         let timing = FrameTiming::new(sample_rate, cfg);
         let fft_len = timing.buffer_len().next_power_of_two().max(4);
         let spectrum = RealPowerSpectrum::new(fft_len);
         let bins = spectrum.bins();
-        let bank = FilterBank::new(cfg, sample_rate, fft_len);
-        let band_end = bank
-            .bands
+        let warp_bands: Vec<Vec<Band>> = warps
             .iter()
+            .map(|&alpha| FilterBank::warped(cfg, sample_rate, fft_len, alpha).bands)
+            .collect();
+        let active = active.min(warps.len().saturating_sub(1));
+        let energy_weights = FilterBank::new(cfg, sample_rate, fft_len).energy_weights;
+        let band_end = warp_bands
+            .iter()
+            .flatten()
             .map(|b| b.first_bin + b.weights.len())
             .max()
             .unwrap_or(0);
-        let energy_end = bank
-            .energy_weights
+        let energy_end = energy_weights
             .iter()
             .rposition(|&w| w != 0.0)
             .map_or(0, |k| k + 1);
@@ -139,11 +166,53 @@ impl FrameAnalyser {
             frame: vec![0.0; fft_len],
             power: vec![0.0; bins],
             used_bins: band_end.max(energy_end).clamp(1, bins),
-            bank,
+            energy_weights,
+            warps: warps.to_vec(),
+            warp_bands,
+            active_warp: active,
+            last_inverse_power: 1.0,
+            last_log_energy: 0.0,
             log_mel: vec![0.0; cfg.mel_bands],
             cepstra: cepstral_matrix(cfg),
             floor: cfg.power_floor,
             remove_dc: cfg.remove_dc,
+        }
+    }
+
+    /// The candidate warps, as given to [`with_warps`](Self::with_warps).
+    pub fn warps(&self) -> &[f32] {
+        &self.warps
+    }
+
+    /// Index of the warp `analyse` uses.
+    pub fn active_warp(&self) -> usize {
+        self.active_warp
+    }
+
+    /// Makes `analyse` use candidate warp `index` (ignored when out of range). Allocates
+    /// nothing.
+    pub fn set_active_warp(&mut self, index: usize) {
+        if index < self.warp_bands.len() {
+            self.active_warp = index;
+        }
+    }
+
+    /// The raw frame of the last [`analyse`](Self::analyse) call under every candidate warp,
+    /// from the same power spectrum (no further FFT): `out[i]` for `warps()[i]`. The log
+    /// energy does not depend on the warp. `out` must hold `warps().len()` frames.
+    pub fn candidate_frames(&mut self, out: &mut [RawFrame]) {
+        let used = self.used_bins;
+        for (raw, bands) in out.iter_mut().zip(&self.warp_bands) {
+            raw[0] = self.last_log_energy;
+            cepstra_from(
+                &self.power[..used],
+                bands,
+                self.last_inverse_power,
+                self.floor,
+                &mut self.log_mel,
+                &self.cepstra,
+                raw,
+            );
         }
     }
 
@@ -180,19 +249,41 @@ impl FrameAnalyser {
             .compute_bins(&self.frame, &mut self.power, self.used_bins);
         let used = self.used_bins;
 
-        let energy = dot(&self.power[..used], &self.bank.energy_weights[..used]);
-        for (log_mel, band) in self.log_mel.iter_mut().zip(&self.bank.bands) {
-            let sum = dot(&self.power[band.first_bin..], &band.weights);
-            *log_mel = safe_log(sum * inverse_power, self.floor);
-        }
-
+        let energy = dot(&self.power[..used], &self.energy_weights[..used]);
         let mut raw = [0.0f32; RAW_DIMS];
         raw[0] = safe_log(energy * inverse_power, self.floor);
-        let bands = self.log_mel.len();
-        for (c, row) in raw[1..].iter_mut().zip(self.cepstra.chunks_exact(bands)) {
-            *c = dot(&self.log_mel, row);
-        }
+        cepstra_from(
+            &self.power,
+            &self.warp_bands[self.active_warp],
+            inverse_power,
+            self.floor,
+            &mut self.log_mel,
+            &self.cepstra,
+            &mut raw,
+        );
+        self.last_inverse_power = inverse_power;
+        self.last_log_energy = raw[0];
         raw
+    }
+}
+
+/// c1..c12 of one power spectrum through `bands` into `raw[1..]`.
+fn cepstra_from(
+    power: &[f32],
+    bands: &[Band],
+    inverse_power: f32,
+    floor: f32,
+    log_mel: &mut [f32],
+    cepstra: &[f32],
+    raw: &mut RawFrame,
+) {
+    for (log_mel, band) in log_mel.iter_mut().zip(bands) {
+        let sum = dot(&power[band.first_bin..], &band.weights);
+        *log_mel = safe_log(sum * inverse_power, floor);
+    }
+    let count = log_mel.len();
+    for (c, row) in raw[1..].iter_mut().zip(cepstra.chunks_exact(count)) {
+        *c = dot(log_mel, row);
     }
 }
 

@@ -6,6 +6,7 @@
 //! every sample rate; only the density of the bins that sample the triangles differs.
 
 use super::config::{FrontEndConfig, PRE_EMPHASIS_REFERENCE_HZ};
+use super::vtln::warp_hz;
 
 /// HTK mel scale.
 pub fn hz_to_mel(hz: f64) -> f64 {
@@ -40,6 +41,14 @@ impl FilterBank {
     /// Builds the bank for `sample_rate` and an FFT of `fft_len` points. The weights still have
     /// to be divided by the window's sum of squares, which the analyser does per frame.
     pub fn new(cfg: &FrontEndConfig, sample_rate: u32, fft_len: usize) -> Self {
+        Self::warped(cfg, sample_rate, fft_len, 1.0)
+    }
+
+    /// [`new`](Self::new) with the frequency axis warped by `alpha` in front of the triangles
+    /// and the pre-emphasis gain ([`warp_hz`], vocal-tract-length normalisation); the energy
+    /// weights do not depend on the warp. `alpha = 1` gives exactly the weights of `new`.
+    pub fn warped(cfg: &FrontEndConfig, sample_rate: u32, fft_len: usize, alpha: f32) -> Self {
+        let alpha = f64::from(alpha);
         let rate = f64::from(sample_rate);
         let bins = fft_len / 2 + 1;
         let high = f64::from(cfg.effective_mel_high_hz(sample_rate));
@@ -69,7 +78,7 @@ impl FilterBank {
                 let mut first_bin = None;
                 let mut weights = Vec::new();
                 for k in 0..bins {
-                    let f = bin_hz(k);
+                    let f = warp_hz(bin_hz(k), alpha, high);
                     let rising = (f - left) / (centre - left);
                     let falling = (right - f) / (right - centre);
                     let tri = rising.min(falling);

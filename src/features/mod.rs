@@ -21,9 +21,10 @@ mod silence;
 mod streaming;
 pub mod synthetic;
 mod timing;
+mod vtln;
 
 pub use analyser::FrameAnalyser;
-pub use batch::{analyse, raw_frames, Analysis};
+pub use batch::{analyse, analyse_warped, analyse_warps, raw_frames, raw_frames_warped, Analysis};
 pub use config::{FrontEndConfig, MeanScope, SilenceConfig, PRE_EMPHASIS_REFERENCE_HZ};
 pub use deltas::{expand, DeltaKernel};
 pub use error::{FeatureError, MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
@@ -39,6 +40,9 @@ pub use silence::{
 };
 pub use streaming::{StreamFrame, StreamingFrontEnd};
 pub use timing::{frame_count, FrameTiming};
+pub use vtln::{
+    check_warp, default_warp_grid, warp_grid, warp_hz, MAX_WARP, MIN_WARP, WARP_KNEE_FRACTION,
+};
 
 /// Dimensions of a raw frame: `[log_energy, c1..c12]`.
 pub const RAW_DIMS: usize = 13;

@@ -7,6 +7,7 @@
 //! same normalisation and the same delta kernel. Nothing is allocated after [`StreamingFrontEnd::new`].
 
 use super::analyser::FrameAnalyser;
+use super::vtln::check_warp;
 use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
@@ -453,6 +454,21 @@ impl StreamingFrontEnd {
         } else {
             0
         };
+    }
+
+    /// Beyond the paper: analyses every frame from now on with the frequency axis warped by
+    /// `warp` (vocal-tract-length normalisation, [`super::vtln`]); 1 = no warp. Rebuilds the
+    /// filter bank, so it allocates: call it before streaming, not per block. With fixed
+    /// normalisation the output then equals batch [`super::analyse_warped`] bit for bit.
+    pub fn set_warp(&mut self, warp: f32) -> Result<(), FeatureError> {
+        check_warp(warp)?;
+        self.analyser = FrameAnalyser::with_warps(self.sample_rate, &self.cfg, &[warp], 0);
+        Ok(())
+    }
+
+    /// The frequency warp in use ([`set_warp`](Self::set_warp)).
+    pub fn warp(&self) -> f32 {
+        self.analyser.warps()[self.analyser.active_warp()]
     }
 
     /// With emit groups ([`set_emit_groups`](Self::set_emit_groups)), also hands every frame

@@ -35,6 +35,12 @@ impl Codebook {
     }
 }
 
+/// Squared Euclidean distance from `v` to the nearest centroid of `book`.
+#[inline]
+pub fn nearest_distance(book: &Codebook, v: &[f32]) -> f32 {
+    nearest(&book.centroids, book.dims, v).1
+}
+
 /// Nearest row of `centroids` to `v`: (index, squared distance).
 #[inline]
 pub(crate) fn nearest(centroids: &[f32], dims: usize, v: &[f32]) -> (usize, f32) {
