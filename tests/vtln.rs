@@ -5,9 +5,10 @@
 
 use lipsync_hmm::audio::decode::decode_file;
 use lipsync_hmm::audio::transform::warp_formants;
+use lipsync_hmm::decoding::realtime::warp_reference;
 use lipsync_hmm::decoding::{search_warp, DecodeSettings, WarpCriterion, WarpSearch};
 use lipsync_hmm::features::{
-    analyse, warp_grid, analyse_warped, raw_frames, raw_frames_warped, Normalisation, StreamFrame,
+    analyse, warp_grid, LiveWarpSettings, analyse_warped, raw_frames, raw_frames_warped, Normalisation, StreamFrame,
     StreamingFrontEnd,
 };
 use lipsync_hmm::model::{from_bytes, Model};
@@ -104,6 +105,55 @@ fn streaming_under_a_warp_equals_batch() {
         }
         fe.finish(&mut sink);
         assert_eq!(out, batch.features, "warp {warp}");
+    }
+}
+
+#[test]
+fn the_live_estimate_converges_to_the_offline_choice_on_a_long_clip() {
+    let model = default_model();
+    let (samples, rate) = speech();
+    for formants in [0.8, 1.25] {
+        // 11.6 s: the fixture's 2.9 s with its formants moved, four times over.
+        let once = warp_formants(&samples, rate, formants);
+        let long: Vec<f32> = (0..4).flat_map(|_| once.iter().copied()).collect();
+        let search = WarpSearch {
+            criterion: WarpCriterion::Distortion,
+            ..WarpSearch::recommended()
+        };
+        let offline = search_warp(&model, &long, rate, &search, &DecodeSettings::recommended())
+            .expect("search")
+            .0
+            .warp;
+        let mut fe = StreamingFrontEnd::with_priors(
+            rate,
+            &model.frontend,
+            lipsync_hmm::decoding::realtime::adaptive(),
+            model.priors.clone(),
+        )
+        .expect("stream");
+        fe.set_live_warp(LiveWarpSettings::recommended(), warp_reference(&model))
+            .expect("live estimate");
+        let mut warps = Vec::new();
+        for block in long.chunks(128) {
+            fe.push(block, &mut |_: &StreamFrame| {});
+            warps.push(fe.warp());
+        }
+        let live = fe.warp();
+        let step = 1.25f32.ln() / 5.0;
+        eprintln!(
+            "formants {formants}: offline {offline}, live {live} after {} switches",
+            fe.live_warp_switches().unwrap_or(0)
+        );
+        // Within one step of the grid at the end, and already on the right side of 1 by the
+        // second half of the clip.
+        assert!((live / offline).ln().abs() <= step * 1.01, "formants {formants}: offline {offline}, live {live}");
+        let half = &warps[warps.len() / 2..];
+        assert!(
+            half.iter().all(|&w| (w - 1.0) * (1.0 - formants as f32) > 0.0),
+            "formants {formants}: the estimate was back on the wrong side of 1 late in the clip"
+        );
+        fe.reset();
+        assert_eq!(fe.warp(), 1.0);
     }
 }
 

@@ -7,7 +7,10 @@ use super::process_path::{
     window_best_scored, LineChoice, Prev, WindowScores,
 };
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
-use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd, FEATURE_DIMS};
+use crate::features::{
+    FeatureError, LiveWarpSettings, Normalisation, StreamFrame, StreamingFrontEnd, WarpReference,
+    FEATURE_DIMS,
+};
 use crate::model::Model;
 use crate::refine::{FaceFeatures, StreamingRefiner};
 use crate::smoothing::{RealtimeSmoother, SmoothingSettings};
@@ -66,6 +69,10 @@ pub struct RealtimeOptions {
     /// `features::vtln`, e.g. the one `decoding::warp_search` chose for the recording);
     /// 1 = none, the paper.
     pub warp: f32,
+    /// Beyond the paper: a running estimate of the warp instead of the fixed `warp`, scored
+    /// against the model's codebooks (`features::vtln_live`, [`StreamingFrontEnd::set_live_warp`]).
+    /// `None` = the fixed `warp`.
+    pub live_warp: Option<LiveWarpSettings>,
 }
 
 impl Default for RealtimeOptions {
@@ -83,6 +90,7 @@ impl Default for RealtimeOptions {
             fine_grid: false,
             tentative_decisions: false,
             warp: 1.0,
+            live_warp: None,
         }
     }
 }
@@ -412,6 +420,15 @@ impl RealtimeDecoder {
     }
 }
 
+/// The model's codebooks of c1..c5 and c6..c12, for a live warp estimate.
+pub fn warp_reference(model: &Model) -> WarpReference {
+    let book = |g: usize| model.codebooks.get(g).map(|b| b.centroids.clone()).unwrap_or_default();
+    WarpReference {
+        low: book(1),
+        high: book(2),
+    }
+}
+
 /// Audio in, faces out: the streaming front end and the real-time decoder together.
 ///
 /// Allocates nothing after construction.
@@ -440,7 +457,9 @@ impl RealtimeSynth {
             normalisation,
             model.priors.clone(),
         )?;
-        if options.warp != 1.0 {
+        if let Some(settings) = &options.live_warp {
+            frontend.set_live_warp(settings.clone(), warp_reference(&model))?;
+        } else if options.warp != 1.0 {
             frontend.set_warp(options.warp)?;
         }
         let cfg = &model.frontend;
@@ -463,6 +482,11 @@ impl RealtimeSynth {
     /// The model in use.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The front end's frequency warp now (fixed, or the live estimate's).
+    pub fn warp(&self) -> f32 {
+        self.frontend.warp()
     }
 
     /// Progress of the calibration period, 0..1 (1 when not calibrating).

@@ -9,7 +9,7 @@ use crate::decoding::{
 };
 use crate::face::FaceFrame;
 use crate::face::FaceShape;
-use crate::features::{self, FeatureError, Normalisation};
+use crate::features::{self, FeatureError, LiveWarpSettings, Normalisation};
 use crate::model::Model;
 use crate::smoothing::SmoothingSettings;
 use crate::training::{prepare_clip, PreparedClip, TrainError, TrainSettings};
@@ -104,7 +104,8 @@ pub struct EvalSettings {
     pub paper_offline: bool,
     /// Beyond the paper: vocal-tract-length normalisation, the warp searched over each clip
     /// (`decoding::warp_search`) and used by the offline modes and the warm real-time row
-    /// (file mode); `None` = no warp, the paper.
+    /// (file mode); the cold real-time row runs the live estimate
+    /// ([`LiveWarpSettings::recommended`]). `None` = no warp, the paper.
     pub vtln: Option<WarpSearch>,
 }
 
@@ -354,7 +355,11 @@ pub fn evaluate(
     let cold: Vec<(ClipScore, Option<f64>)> = (0..test.len())
         .into_par_iter()
         .map(|i| {
-            let (frames, lag) = cold_start(model, &test[i], realtime_options(settings))?;
+            let options = RealtimeOptions {
+                live_warp: settings.vtln.as_ref().map(|_| LiveWarpSettings::recommended()),
+                ..realtime_options(settings)
+            };
+            let (frames, lag) = cold_start(model, &test[i], options)?;
             let shapes: Vec<FaceShape> = frames.iter().map(|f| f.shape).collect();
             let sources: Vec<Source> = frames.iter().map(|f| f.source).collect();
             Ok((score(i, &shapes, Some(&sources)), lag))

@@ -216,6 +216,25 @@ impl FrameAnalyser {
         }
     }
 
+    /// The raw frame of the last [`analyse`](Self::analyse) call under candidate warp `index`
+    /// alone (see [`candidate_frames`](Self::candidate_frames)); the active warp's frame when
+    /// `index` is out of range.
+    pub fn candidate_frame(&mut self, index: usize) -> RawFrame {
+        let bands = self.warp_bands.get(index).unwrap_or(&self.warp_bands[self.active_warp]);
+        let mut raw = [0.0f32; RAW_DIMS];
+        raw[0] = self.last_log_energy;
+        cepstra_from(
+            &self.power[..self.used_bins],
+            bands,
+            self.last_inverse_power,
+            self.floor,
+            &mut self.log_mel,
+            &self.cepstra,
+            &mut raw,
+        );
+        raw
+    }
+
     /// Length of the sample buffer `analyse` takes.
     pub fn buffer_len(&self) -> usize {
         self.windows.len

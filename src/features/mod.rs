@@ -22,6 +22,7 @@ mod streaming;
 pub mod synthetic;
 mod timing;
 mod vtln;
+mod vtln_live;
 
 pub use analyser::FrameAnalyser;
 pub use batch::{analyse, analyse_warped, analyse_warps, raw_frames, raw_frames_warped, Analysis};
@@ -40,6 +41,7 @@ pub use silence::{
 };
 pub use streaming::{StreamFrame, StreamingFrontEnd};
 pub use timing::{frame_count, FrameTiming};
+pub use vtln_live::{LiveWarpSettings, WarpReference};
 pub use vtln::{
     check_warp, default_warp_grid, warp_grid, warp_hz, MAX_WARP, MIN_WARP, WARP_KNEE_FRACTION,
 };

@@ -8,6 +8,7 @@
 
 use super::analyser::FrameAnalyser;
 use super::vtln::check_warp;
+use super::vtln_live::{LiveWarp, LiveWarpSettings, WarpReference};
 use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
@@ -390,6 +391,8 @@ pub struct StreamingFrontEnd {
     group: u64,
     /// Emit every frame of a group as a preview as soon as it is analysed.
     previews: bool,
+    /// The running warp estimate ([`StreamingFrontEnd::set_live_warp`]).
+    live: Option<LiveWarp>,
 }
 
 impl StreamingFrontEnd {
@@ -438,6 +441,7 @@ impl StreamingFrontEnd {
             non_finite: 0,
             group: 0,
             previews: false,
+            live: None,
         })
     }
 
@@ -463,7 +467,31 @@ impl StreamingFrontEnd {
     pub fn set_warp(&mut self, warp: f32) -> Result<(), FeatureError> {
         check_warp(warp)?;
         self.analyser = FrameAnalyser::with_warps(self.sample_rate, &self.cfg, &[warp], 0);
+        self.live = None;
         Ok(())
+    }
+
+    /// Beyond the paper: a running estimate of the warp that fits the model best
+    /// ([`super::vtln_live`]), starting at no warp; `reference` holds the model's codebooks of
+    /// c1..c5 and c6..c12. Allocates (call it before streaming); afterwards nothing is allocated
+    /// per block. [`reset`](Self::reset) starts the estimate over; [`finish`](Self::finish) keeps
+    /// it.
+    pub fn set_live_warp(
+        &mut self,
+        settings: LiveWarpSettings,
+        reference: WarpReference,
+    ) -> Result<(), FeatureError> {
+        let live = LiveWarp::new(settings, reference)?;
+        self.analyser =
+            FrameAnalyser::with_warps(self.sample_rate, &self.cfg, live.warps(), live.unwarped());
+        self.live = Some(live);
+        Ok(())
+    }
+
+    /// With [`set_live_warp`](Self::set_live_warp): how often the estimate has changed the
+    /// warp since the stream started; `None` without a live estimate.
+    pub fn live_warp_switches(&self) -> Option<u32> {
+        self.live.as_ref().map(LiveWarp::switches)
     }
 
     /// The frequency warp in use ([`set_warp`](Self::set_warp)).
@@ -527,6 +555,10 @@ impl StreamingFrontEnd {
     pub fn reset(&mut self) {
         self.restart_signal();
         self.norm.restart();
+        if let Some(live) = &mut self.live {
+            live.restart();
+            self.analyser.set_active_warp(live.active());
+        }
         self.non_finite = 0;
     }
 
@@ -595,9 +627,32 @@ impl StreamingFrontEnd {
         self.fill_window(self.timing.window_start(k));
         let raw = self.analyser.analyse(&self.window, self.timing.phase(k));
         let slots = self.frames.len() as u64;
-        self.frames[(k % slots) as usize] = raw;
         self.next_raw += 1;
-        self.norm.observe(&raw);
+        match &mut self.live {
+            None => {
+                self.frames[(k % slots) as usize] = raw;
+                self.norm.observe(&raw);
+            }
+            Some(live) => {
+                // The normalisation learns from the unwarped frames; the stored frame is the
+                // active warp's, moved onto the unwarped means by its offset.
+                let unwarped = if live.active() == live.unwarped() {
+                    raw
+                } else {
+                    self.analyser.candidate_frame(live.unwarped())
+                };
+                self.frames[(k % slots) as usize] = live.stored(&raw);
+                self.norm.observe(&unwarped);
+                if unwarped[0] >= self.norm.threshold {
+                    let needs = live.next_needs();
+                    let scored = self.analyser.candidate_frame(needs.scored);
+                    let norm = &self.norm;
+                    if live.observe_voiced(needs, &unwarped, &scored, &norm.means, &norm.scales) {
+                        self.analyser.set_active_warp(live.active());
+                    }
+                }
+            }
+        }
 
         if self.group > 0 {
             if (k + 1) % self.group == 0 {
