@@ -72,9 +72,10 @@ pub struct EvalArgs {
     /// modes and the warm real-time row use the searched warp.
     #[arg(long, default_value = "off", value_parser = options::vtln)]
     vtln: options::Vtln,
-    /// With `--vtln likelihood|distortion`: how much better than no warp a warp must fit, per
-    /// voiced frame and per step of the warp grid away from 1.
-    #[arg(long, default_value_t = 0.0, value_parser = options::non_negative)]
+    /// With `--vtln likelihood|distortion`: how much better than no warp a warp must fit per
+    /// step of the warp grid away from 1 (nats per voiced frame, or a fraction of the unwarped
+    /// distortion).
+    #[arg(long, default_value_t = crate::decoding::warp_search::DEFAULT_WARP_PRIOR as f32, value_parser = options::non_negative)]
     vtln_prior: f32,
     /// Write, for the clean clips and each `--conditions` condition, every clip's fit under
     /// every warp of the search grid (both criteria) and the exact offline lip-height r it gives,

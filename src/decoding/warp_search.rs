@@ -8,8 +8,8 @@
 //! whose voiced frames lie nearest to the model's codewords (mean squared distance over the five
 //! codebooks): no decode at all. Every warp sees the same voiced frames (the energy does not
 //! depend on the warp), so the scores are comparable. A prior favours no warp: a candidate must
-//! beat warp 1 by `prior` (in the criterion's units per voiced frame) per step of the grid away
-//! from 1, measured on a log scale.
+//! beat warp 1 by `prior` (in the criterion's units: nats per voiced frame, or a fraction of
+//! the unwarped distortion) per step of the grid away from 1, measured on a log scale.
 
 use super::offline::{decode_symbols, face_symbols, synthesize_analysis, voiced_faces};
 use super::{DecodeSettings, SearchKind, SynthError, Track, FRAMES_PER_FACE};
@@ -24,7 +24,8 @@ use serde::{Deserialize, Serialize};
 pub enum WarpCriterion {
     /// The best path's log-likelihood under the exact search, per voiced frame.
     Likelihood,
-    /// Minus the mean squared distance of the voiced frames to their nearest codewords.
+    /// Minus the mean squared distance of the voiced frames to their nearest codewords, as a
+    /// fraction of the unwarped frames' distance.
     Distortion,
 }
 
@@ -35,21 +36,27 @@ pub struct WarpSearch {
     pub warps: Vec<f32>,
     /// The fit criterion.
     pub criterion: WarpCriterion,
-    /// Penalty per voiced frame, in the criterion's units, per `ln(1.25) / 5` of `|ln warp|`
-    /// (one step of the default grid).
+    /// Penalty per `ln(1.25) / 5` of `|ln warp|` (one step of the default grid), in the
+    /// criterion's units: nats per voiced frame for the likelihood, a fraction of the unwarped
+    /// distortion for the distortion.
     pub prior: f64,
 }
 
 impl WarpSearch {
-    /// The default: 11 warps from 0.8 to 1.25, the likelihood criterion, no prior.
+    /// The default: 11 warps from 0.8 to 1.25, the distortion criterion, a prior of
+    /// [`DEFAULT_WARP_PRIOR`] (chosen on a validation split, `docs/results.md`).
     pub fn recommended() -> Self {
         Self {
             warps: features::default_warp_grid(),
-            criterion: WarpCriterion::Likelihood,
-            prior: 0.0,
+            criterion: WarpCriterion::Distortion,
+            prior: DEFAULT_WARP_PRIOR,
         }
     }
 }
+
+/// The default prior towards no warp: 2 % of the unwarped distortion (or 0.02 nats per voiced
+/// frame with the likelihood) per step of the default grid.
+pub const DEFAULT_WARP_PRIOR: f64 = 0.02;
 
 /// The outcome of a search.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,13 +82,25 @@ pub fn choose_warp(
     search: &WarpSearch,
     decode: &DecodeSettings,
 ) -> WarpChoice {
+    // The distortion is measured relative to no warp's (or the first candidate's), so that the
+    // prior means the same for every model and feature scale.
+    let reference = match search.criterion {
+        WarpCriterion::Distortion => {
+            let unwarped = search.warps.iter().position(|&w| w == 1.0).unwrap_or(0);
+            analyses
+                .get(unwarped)
+                .map_or(1.0, |a| distortion(model, a))
+                .max(f64::MIN_POSITIVE)
+        }
+        WarpCriterion::Likelihood => 1.0,
+    };
     let scores: Vec<f64> = analyses
         .iter()
         .zip(&search.warps)
         .map(|(a, &w)| {
             let fit = match search.criterion {
                 WarpCriterion::Likelihood => likelihood_per_frame(model, a, decode),
-                WarpCriterion::Distortion => -distortion(model, a),
+                WarpCriterion::Distortion => -distortion(model, a) / reference,
             };
             fit - search.prior * libm::fabs(libm::log(f64::from(w))) / grid_step()
         })

@@ -29,22 +29,23 @@ pub struct LiveWarpSettings {
     /// Voiced frames each candidate must have been scored on before the estimate leaves no
     /// warp.
     pub min_frames: u32,
-    /// Penalty on the mean distortion per step of `ln(1.25) / 5` of `|ln warp|`.
+    /// Penalty per step of `ln(1.25) / 5` of `|ln warp|`, as a fraction of the unwarped
+    /// frames' mean distortion.
     pub prior: f32,
-    /// A candidate replaces the active warp when its penalised mean distortion is lower by this
-    /// much.
+    /// A candidate replaces the active warp when its penalised relative distortion is lower by
+    /// this much.
     pub margin: f32,
 }
 
 impl LiveWarpSettings {
-    /// 11 warps from 0.8 to 1.25, 20 frames per candidate (2.2 s of speech), no prior, a margin
-    /// of 0.5 % of a typical distortion.
+    /// 11 warps from 0.8 to 1.25, 20 voiced frames per candidate (2.2 s of speech) before the
+    /// first move, the offline search's prior (2 % per step), a margin of 0.5 %.
     pub fn recommended() -> Self {
         Self {
             warps: super::vtln::default_warp_grid(),
             min_frames: 20,
-            prior: 0.0,
-            margin: 0.0,
+            prior: 0.02,
+            margin: 0.005,
         }
     }
 }
@@ -208,7 +209,8 @@ impl LiveWarp {
         let prior = f64::from(self.settings.prior)
             * libm::fabs(libm::log(f64::from(self.settings.warps[i])))
             / step;
-        self.distortion_sums[i] / f64::from(self.counts[i].max(1)) + prior
+        let mean = |j: usize| self.distortion_sums[j] / f64::from(self.counts[j].max(1));
+        mean(i) / mean(self.unwarped).max(f64::MIN_POSITIVE) + prior
     }
 
     fn decide(&mut self) -> bool {
