@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance};
+use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance, fingerprint_vtln};
 
 #[test]
 fn native_features_equal_the_committed_fixture_bit_for_bit() {
@@ -16,6 +16,11 @@ fn native_features_equal_the_committed_fixture_bit_for_bit() {
 #[test]
 fn native_variance_normalised_features_equal_the_committed_fixture_bit_for_bit() {
     check_fixture("fingerprint_variance.bin", &fingerprint_variance());
+}
+
+#[test]
+fn native_warped_features_and_live_warp_equal_the_committed_fixture_bit_for_bit() {
+    check_fixture("fingerprint_vtln.bin", &fingerprint_vtln());
 }
 
 fn check_fixture(name: &str, values: &[f32]) {

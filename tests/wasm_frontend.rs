@@ -3,7 +3,7 @@
 //! the browser equal the fixtures that the native test suite checks, bit for bit.
 #![cfg(target_arch = "wasm32")]
 
-use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance};
+use lipsync_hmm::features::synthetic::{fingerprint, fingerprint_variance, fingerprint_vtln};
 use lipsync_hmm::features::{
     analyse, FrontEndConfig, Normalisation, StreamFrame, StreamingFrontEnd,
 };
@@ -16,6 +16,7 @@ wasm_bindgen_test_configure!(run_in_browser);
 
 const FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint.bin");
 const VARIANCE_FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint_variance.bin");
+const VTLN_FIXTURE: &[u8] = include_bytes!("fixtures/frontend/fingerprint_vtln.bin");
 
 #[wasm_bindgen_test]
 fn wasm_features_equal_the_native_fixture_bit_for_bit() {
@@ -32,6 +33,15 @@ fn wasm_variance_normalised_features_equal_the_native_fixture_bit_for_bit() {
         "fingerprint with variance normalisation",
         &fixture_bits::fixture_values(VARIANCE_FIXTURE),
         &fingerprint_variance(),
+    );
+}
+
+#[wasm_bindgen_test]
+fn wasm_warped_features_and_live_warp_equal_the_native_fixture_bit_for_bit() {
+    fixture_bits::assert_same_bits(
+        "fingerprint under vocal-tract-length normalisation",
+        &fixture_bits::fixture_values(VTLN_FIXTURE),
+        &fingerprint_vtln(),
     );
 }
 

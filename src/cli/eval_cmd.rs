@@ -70,7 +70,7 @@ pub struct EvalArgs {
     /// by the model's likelihood (`likelihood`) or the codebooks' distortion (`distortion`),
     /// or use a fixed warp factor (e.g. `1.1`); `off` is the paper (no warp). The offline
     /// modes and the warm real-time row use the searched warp.
-    #[arg(long, default_value = "off", value_parser = options::vtln)]
+    #[arg(long, default_value = options::DEFAULT_VTLN, value_parser = options::vtln)]
     vtln: options::Vtln,
     /// With `--vtln likelihood|distortion`: how much better than no warp a warp must fit per
     /// step of the warp grid away from 1 (nats per voiced frame, or a fraction of the unwarped
@@ -82,6 +82,10 @@ pub struct EvalArgs {
     /// as JSON: the table the VTLN's criterion and prior are chosen on (a validation split).
     #[arg(long, value_name = "FILE")]
     vtln_table: Option<PathBuf>,
+    /// The cold real-time row runs the live warp estimate (as a stream would, from no warp)
+    /// instead of no warp.
+    #[arg(long)]
+    vtln_live: bool,
     /// Also score the held-out clips transformed: a comma-separated list of conditions
     /// (`clean`, `warp:F`, `pitch:CENTS`, `telephone`, `room:RT60:DRR`, `white:SNR`,
     /// `babble:SNR`, `gain:DB`) or `standard` (docs/training.md); prints a table of exact
@@ -305,6 +309,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         refine: !args.no_refine,
         realtime_only: args.realtime_only,
         vtln: args.vtln.search(f64::from(args.vtln_prior)),
+        vtln_live: args.vtln_live,
         ..EvalSettings::default()
     };
     let mut settings = settings;

@@ -34,6 +34,9 @@ impl Vtln {
     }
 }
 
+/// What `lipsync synth` and `lipsync eval` run unless `--vtln` says otherwise.
+pub(crate) const DEFAULT_VTLN: &str = "distortion";
+
 /// `off`, `likelihood`, `distortion`, or a fixed warp factor in the front end's range.
 pub(crate) fn vtln(text: &str) -> Result<Vtln, String> {
     match text.trim() {

@@ -3,7 +3,8 @@
 use super::{options, read_model, CliError};
 use crate::audio::decode::decode_file;
 use crate::decoding::{
-    run_realtime, synthesize, DecodeSettings, FaceFrame, RealtimeOptions, SearchKind,
+    run_realtime, search_warp, synthesize_warped, DecodeSettings, FaceFrame, RealtimeOptions,
+    SearchKind, WarpMode,
 };
 use crate::features::Normalisation;
 use crate::output::{
@@ -89,6 +90,17 @@ pub struct SynthArgs {
     /// Do not correct the faces with the model's refiner (the paper has none).
     #[arg(long)]
     no_refine: bool,
+    /// Vocal-tract-length normalisation: search the front end's frequency warp over the file by
+    /// the codebooks' distortion (`distortion`) or the model's likelihood (`likelihood`), then
+    /// decode with it (also with --realtime: file mode), or use a fixed warp factor (e.g.
+    /// `1.1`); `off` is the paper (no warp).
+    #[arg(long, default_value = options::DEFAULT_VTLN, value_parser = options::vtln)]
+    vtln: options::Vtln,
+    /// With `--vtln likelihood|distortion`: how much better than no warp a warp must fit per
+    /// step of the warp grid away from 1 (nats per voiced frame, or a fraction of the unwarped
+    /// distortion).
+    #[arg(long, default_value_t = crate::decoding::warp_search::DEFAULT_WARP_PRIOR as f32, value_parser = options::non_negative)]
+    vtln_prior: f32,
     /// Output file; the format follows the extension unless --format is given.
     #[arg(long)]
     out: PathBuf,
@@ -111,6 +123,21 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
     } else {
         SmoothingSettings::default()
     };
+    let search = args.vtln.search(f64::from(args.vtln_prior));
+    let warp = match &search {
+        None => 1.0,
+        Some(search) => {
+            let decode = DecodeSettings {
+                voiced_min: args.voiced_min,
+                bridge_faces: args.bridge,
+                ..DecodeSettings::default()
+            };
+            search_warp(&model, &audio.samples, audio.sample_rate, search, &decode)
+                .map_err(|e| CliError::at(&args.input, e))?
+                .0
+                .warp
+        }
+    };
     if args.realtime {
         let norm = match (args.calibrate, args.calibrate_wait) {
             (Some(seconds), _) => Normalisation::Calibrate { seconds },
@@ -124,6 +151,7 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
                 hangover_faces: args.hangover,
                 soft_temperature: soft(args.soft),
                 refine: !args.no_refine,
+                warp,
                 ..RealtimeOptions::default()
             };
             if args.low_latency {
@@ -146,10 +174,11 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             refine: !args.no_refine,
             ..DecodeSettings::default()
         };
-        let track = synthesize(
+        let (track, _) = synthesize_warped(
             &model,
             &audio.samples,
             audio.sample_rate,
+            WarpMode::Fixed(warp),
             &decode,
             &smoothing,
         )

@@ -104,9 +104,11 @@ pub struct EvalSettings {
     pub paper_offline: bool,
     /// Beyond the paper: vocal-tract-length normalisation, the warp searched over each clip
     /// (`decoding::warp_search`) and used by the offline modes and the warm real-time row
-    /// (file mode); the cold real-time row runs the live estimate
-    /// ([`LiveWarpSettings::recommended`]). `None` = no warp, the paper.
+    /// (file mode). `None` = no warp, the paper.
     pub vtln: Option<WarpSearch>,
+    /// Beyond the paper: the cold real-time row runs the live warp estimate
+    /// ([`LiveWarpSettings::recommended`]) instead of no warp.
+    pub vtln_live: bool,
 }
 
 impl Default for EvalSettings {
@@ -128,6 +130,7 @@ impl Default for EvalSettings {
             realtime_only: false,
             paper_offline: true,
             vtln: None,
+            vtln_live: false,
         }
     }
 }
@@ -356,7 +359,7 @@ pub fn evaluate(
         .into_par_iter()
         .map(|i| {
             let options = RealtimeOptions {
-                live_warp: settings.vtln.as_ref().map(|_| LiveWarpSettings::recommended()),
+                live_warp: settings.vtln_live.then(LiveWarpSettings::recommended),
                 ..realtime_options(settings)
             };
             let (frames, lag) = cold_start(model, &test[i], options)?;

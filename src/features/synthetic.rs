@@ -302,3 +302,69 @@ pub fn fingerprint_variance() -> Vec<f32> {
     }
     out
 }
+
+/// Feature values of fixed synthetic inputs under vocal-tract-length normalisation: the batch
+/// analysis under warps 0.85, 1 and 1.2 from one FFT per frame, and the streaming front end with
+/// the live warp estimate (codewords taken from another signal's frames, adaptive means), at
+/// 22.05 kHz and 48 kHz. Per frame it keeps c1 and the sum of all 27 features; after each stream
+/// the warp it ended on and how often it switched. Native and wasm builds must give the same
+/// bits.
+pub fn fingerprint_vtln() -> Vec<f32> {
+    use super::{
+        analyse_warped, analyse_warps, FrontEndConfig, LiveWarpSettings, Normalisation, StreamFrame,
+        StreamingFrontEnd, WarpReference,
+    };
+
+    let cfg = FrontEndConfig::default();
+    let mut out = Vec::new();
+    for (rate, seed) in [(22_050u32, 2024u64), (48_000, 2025)] {
+        let samples = speech_like(rate, 4.0, seed);
+        let (Ok(warped), Ok(other)) = (
+            analyse_warps(&samples, rate, &cfg, &[0.85, 1.0, 1.2]),
+            analyse_warped(&speech_like(rate, 2.0, seed + 1), rate, &cfg, 1.1),
+        ) else {
+            out.push(f32::NAN);
+            continue;
+        };
+        for analysis in &warped {
+            out.extend(analysis.features.iter().flat_map(|f| [f[3], f.iter().sum()]));
+        }
+        // 16 codewords of c1..c5 and of c6..c12 from the other signal's voiced frames.
+        let voiced: Vec<_> = other
+            .features
+            .iter()
+            .zip(&other.voiced)
+            .filter(|(_, &v)| v)
+            .map(|(f, _)| f)
+            .step_by(3)
+            .take(16)
+            .collect();
+        let reference = WarpReference {
+            low: voiced.iter().flat_map(|f| f[3..8].to_vec()).collect(),
+            high: voiced.iter().flat_map(|f| f[8..15].to_vec()).collect(),
+        };
+        let norm = Normalisation::Adaptive {
+            time_constant_s: 0.5,
+        };
+        let settings = LiveWarpSettings {
+            min_frames: 5,
+            ..LiveWarpSettings::recommended()
+        };
+        let Ok(mut front) = StreamingFrontEnd::new(rate, &cfg, norm) else {
+            out.push(f32::NAN);
+            continue;
+        };
+        if front.set_live_warp(settings, reference).is_err() {
+            out.push(f32::NAN);
+            continue;
+        }
+        let mut sink = |f: &StreamFrame| out.extend_from_slice(&[f.features[3], f.features.iter().sum()]);
+        for block in samples.chunks(128) {
+            front.push(block, &mut sink);
+        }
+        front.finish(&mut sink);
+        out.push(front.warp());
+        out.push(front.live_warp_switches().unwrap_or(0) as f32);
+    }
+    out
+}
