@@ -107,6 +107,14 @@ fn negative_or_nan_soft_temperatures_are_refused() {
     }
     let run = inputs.synth(&["--calibrate", "0", "--realtime"]);
     assert_refused(&run, &["--calibrate", "0 s is outside 0.1..=600 seconds"]);
+    let run = inputs.synth(&["--vtln", "0.1"]);
+    assert_refused(&run, &["--vtln", "`warp` is 0.1, must lie in 0.5..=2"]);
+    let run = inputs.synth(&["--vtln", "likely"]);
+    assert_refused(&run, &["--vtln", "none of off, likelihood, distortion"]);
+    for good in ["off", "likelihood", "distortion", "1.1"] {
+        let run = inputs.synth(&["--vtln", good]);
+        assert!(run.ok, "--vtln {good}: {}", run.stderr);
+    }
     assert!(inputs.synth(&["--soft", "0"]).ok);
 }
 
@@ -183,6 +191,9 @@ fn unparsable_eval_smoothing_values_are_refused_by_name() {
         ("--conditions", "bogus", "condition 'bogus'"),
         ("--conditions-out", "table.json", "--conditions"),
         ("--condition-seed", "3", "--conditions"),
+        ("--vtln", "fast", "none of off, likelihood, distortion"),
+        ("--vtln", "3", "`warp` is 3, must lie in 0.5..=2"),
+        ("--vtln-prior", "nan", "is not a finite number"),
     ] {
         let run = eval(corpus.path(), &model, &[flag, value]);
         assert_refused(&run, &[flag, needle]);

@@ -57,7 +57,7 @@ fn chosen(model: &Model, formants: f64, criterion: WarpCriterion) -> f32 {
     let search = WarpSearch {
         criterion,
         warps: warp_grid(1.6, 21),
-        ..WarpSearch::recommended()
+        prior: 0.0,
     };
     let decode = DecodeSettings::recommended();
     search_warp(model, &warped, rate, &search, &decode)
@@ -116,8 +116,12 @@ fn the_live_estimate_converges_to_the_offline_choice_on_a_long_clip() {
         // 11.6 s: the fixture's 2.9 s with its formants moved, four times over.
         let once = warp_formants(&samples, rate, formants);
         let long: Vec<f32> = (0..4).flat_map(|_| once.iter().copied()).collect();
+        // Both without the prior towards no warp: the fixture's synthetic voice is not the
+        // model's speaker, and the two criteria (all 27 features offline, the 12 static cepstra
+        // live) weigh the prior differently.
         let search = WarpSearch {
             criterion: WarpCriterion::Distortion,
+            prior: 0.0,
             ..WarpSearch::recommended()
         };
         let offline = search_warp(&model, &long, rate, &search, &DecodeSettings::recommended())
@@ -131,7 +135,11 @@ fn the_live_estimate_converges_to_the_offline_choice_on_a_long_clip() {
             model.priors.clone(),
         )
         .expect("stream");
-        fe.set_live_warp(LiveWarpSettings::recommended(), warp_reference(&model))
+        let settings = LiveWarpSettings {
+            prior: 0.0,
+            ..LiveWarpSettings::recommended()
+        };
+        fe.set_live_warp(settings, warp_reference(&model))
             .expect("live estimate");
         let mut warps = Vec::new();
         for block in long.chunks(128) {
