@@ -50,3 +50,61 @@ fn push_finish_and_reset_allocate_nothing() {
         }
     }
 }
+
+#[test]
+fn the_live_warp_estimate_allocates_nothing_and_switches() {
+    use lipsync_hmm::features::{LiveWarpSettings, WarpReference};
+    let rate = 48_000;
+    // The estimate must move for the test to cover switching: codewords from a formant-warped
+    // copy of the signal pull it away from no warp.
+    let samples = speech_like(rate, 6.0, 1);
+    let cfg = FrontEndConfig::default();
+    let warped = lipsync_hmm::audio::transform::warp_formants(&samples, rate, 1.2);
+    let reference_frames = lipsync_hmm::features::analyse(&warped, rate, &cfg).expect("analysis");
+    let rows: Vec<_> = reference_frames
+        .features
+        .iter()
+        .zip(&reference_frames.voiced)
+        .filter(|(_, &v)| v)
+        .map(|(f, _)| *f)
+        .step_by(7)
+        .take(16)
+        .collect();
+    let reference = WarpReference {
+        low: rows.iter().flat_map(|f| f[3..8].to_vec()).collect(),
+        high: rows.iter().flat_map(|f| f[8..15].to_vec()).collect(),
+    };
+    let settings = LiveWarpSettings {
+        min_frames: 5,
+        prior: 0.0,
+        margin: 0.0,
+        ..LiveWarpSettings::recommended()
+    };
+    for norm in [
+        Normalisation::Calibrate { seconds: 1.0 },
+        Normalisation::Adaptive {
+            time_constant_s: 1.0,
+        },
+    ] {
+        let mut front = StreamingFrontEnd::new(rate, &cfg, norm.clone()).expect("front end");
+        front
+            .set_live_warp(settings.clone(), reference.clone())
+            .expect("live estimate");
+        let mut checksum = 0.0f32;
+        let count = counting_alloc::allocations_in(|| {
+            let mut sink = |f: &StreamFrame| checksum += f.features[3];
+            for block in samples.chunks(128) {
+                front.push(block, &mut sink);
+            }
+            front.finish(&mut sink);
+        });
+        assert_eq!(count, 0, "{norm:?}: {count} allocations");
+        assert!(front.live_warp_switches().unwrap_or(0) > 0, "{norm:?}: never switched");
+        let count = counting_alloc::allocations_in(|| {
+            front.reset();
+            front.push(&samples[..4_800], &mut |f: &StreamFrame| checksum += f.features[3]);
+        });
+        assert_eq!(count, 0, "{norm:?}: {count} allocations after reset");
+        assert!(checksum.is_finite());
+    }
+}
