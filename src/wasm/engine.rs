@@ -17,7 +17,8 @@ use crate::decoding::{
     RealtimeOptions, RealtimeSynth, SearchKind, DEFAULT_SOFT_TEMPERATURE,
 };
 use crate::face::{FaceFrame, FaceShape, Source, FACE_FRAME_MS, SHAPE_DIMS};
-use crate::features::{FeatureError, Normalisation, CALIBRATION_SECONDS};
+use crate::audio::level::{LevelError, RmsMeter};
+use crate::features::{FeatureError, FrameTiming, Normalisation, CALIBRATION_SECONDS};
 use crate::model::{from_bytes, Model, ModelError};
 use crate::output;
 use crate::smoothing::SmoothingSettings;
@@ -61,6 +62,9 @@ pub enum LiveSynthError {
     /// The front end refused the sample rate or the normalisation.
     #[error("LiveSynth: {0}")]
     Features(#[from] FeatureError),
+    /// The level meter refused the sample rate (below any rate the front end takes).
+    #[error("LiveSynth: level meter: {0}")]
+    Level(#[from] LevelError),
 }
 
 impl LiveSynthError {
@@ -71,7 +75,9 @@ impl LiveSynthError {
             Self::CalibrationSeconds(_) | Self::NothingToWaitFor => {
                 js_sys::RangeError::new(&message).into()
             }
-            Self::Model(_) | Self::Features(_) => js_sys::Error::new(&message).into(),
+            Self::Model(_) | Self::Features(_) | Self::Level(_) => {
+                js_sys::Error::new(&message).into()
+            }
         }
     }
 }
@@ -170,18 +176,53 @@ pub fn face_stride() -> usize {
     FACE_STRIDE
 }
 
-/// Live lip sync: 128-sample quanta in, faces out: one decision per 40 ms and a provisional
-/// face after every 10 ms frame in between (`kind` 1). Nothing is allocated after
-/// construction, so wasm memory never grows and views of it stay valid.
+/// Where the front end's next acoustic frame completes: it is analysed as soon as the input
+/// reaches the end of its window ([`FrameTiming::window_end`]), the moment a face can come.
+struct FrameClock {
+    timing: FrameTiming,
+    /// Samples pushed since the start (or the last reset).
+    written: u64,
+    /// The next frame to be analysed.
+    next_frame: u64,
+}
+
+impl FrameClock {
+    fn advance(&mut self, samples: usize) {
+        self.written += samples as u64;
+        while self.timing.window_end(self.next_frame) <= self.written as i64 {
+            self.next_frame += 1;
+        }
+    }
+
+    /// Samples still missing before the next frame is analysed (at least 1).
+    fn samples_needed(&self) -> usize {
+        (self.timing.window_end(self.next_frame) - self.written as i64).max(1) as usize
+    }
+
+    fn reset(&mut self) {
+        self.written = 0;
+        self.next_frame = 0;
+    }
+}
+
+/// Live lip sync: quanta in, faces and the 10 ms levels out: one decision per 40 ms and a
+/// provisional face after every 10 ms frame in between (`kind` 1). One call does the engine
+/// and the level meter on the same samples, and [`samples_needed`](Self::samples_needed) says
+/// how many samples the next frame still needs, so the worklet gathers quanta in the input
+/// buffer and calls once per 10 ms frame with no face later than quantum by quantum. Nothing is
+/// allocated after construction, so wasm memory never grows and views of it stay valid.
 #[wasm_bindgen]
 pub struct LiveSynth {
     synth: RealtimeSynth,
+    levels: super::StreamLevels,
+    frames: FrameClock,
     input: Vec<f32>,
     faces: Vec<f32>,
     face_count: usize,
     dropped: u32,
     /// The calibration mutes the faces until it is over.
     waits: bool,
+    panic_armed: bool,
 }
 
 #[wasm_bindgen]
@@ -228,13 +269,22 @@ impl LiveSynth {
             ..RealtimeOptions::live()
         };
         let synth = RealtimeSynth::new(model, sample_rate, norm, options)?;
+        let timing = FrameTiming::new(sample_rate, &synth.model().frontend);
+        let meter = RmsMeter::new(sample_rate)?;
         Ok(LiveSynth {
             synth,
+            levels: super::StreamLevels::new(meter, LIVE_INPUT_CAPACITY),
+            frames: FrameClock {
+                timing,
+                written: 0,
+                next_frame: 0,
+            },
             input: vec![0.0; LIVE_INPUT_CAPACITY],
             faces: vec![0.0; LIVE_FACE_CAPACITY * FACE_STRIDE],
             face_count: 0,
             dropped: 0,
             waits,
+            panic_armed: false,
         })
     }
 
@@ -254,10 +304,16 @@ impl LiveSynth {
     }
 
     /// Consumes the first `len` input samples; returns the number of faces completed, readable
-    /// at [`faces_ptr`](Self::faces_ptr). A `len` beyond the buffer is clamped and counted in
+    /// at [`faces_ptr`](Self::faces_ptr); the 10 ms levels they completed are at
+    /// [`levels_ptr`](Self::levels_ptr). A `len` beyond the buffer is clamped and counted in
     /// [`dropped`](Self::dropped), so the audio thread never sees an exception.
     pub fn process(&mut self, len: usize) -> usize {
+        if std::mem::take(&mut self.panic_armed) {
+            panic!("LiveSynth.process: panic requested by the test hook");
+        }
         let len = super::clamp_to_buffer(len, self.input.len(), &mut self.dropped);
+        self.levels.push(&self.input[..len]);
+        self.frames.advance(len);
         self.face_count = 0;
         let faces = &mut self.faces;
         let count = &mut self.face_count;
@@ -282,6 +338,30 @@ impl LiveSynth {
         self.faces.as_ptr()
     }
 
+    /// Number of 10 ms levels (linear RMS, full scale 1) completed by the last `process` call.
+    pub fn level_count(&self) -> usize {
+        self.levels.completed().len()
+    }
+
+    /// Byte address of those levels; it never changes (allocated once at its full size).
+    pub fn levels_ptr(&self) -> *const f32 {
+        self.levels.ptr()
+    }
+
+    /// Samples still missing before the front end analyses its next 10 ms frame (at least 1),
+    /// the only moment a face can come: a caller that gathers this many before calling
+    /// [`process`](Self::process) gets every face at the same sample as one calling per
+    /// quantum. The levels' own boundaries lie elsewhere; they come with the next frame.
+    pub fn samples_needed(&self) -> usize {
+        self.frames.samples_needed()
+    }
+
+    /// Test hook: the next [`process`](Self::process) call panics (see
+    /// [`LevelMeter::panic_on_next_process`](super::LevelMeter::panic_on_next_process)).
+    pub fn panic_on_next_process(&mut self) {
+        self.panic_armed = true;
+    }
+
     /// Calls that overflowed a buffer (input clamped or faces dropped); 0 in normal use.
     pub fn dropped(&self) -> u32 {
         self.dropped
@@ -292,9 +372,11 @@ impl LiveSynth {
         self.synth.calibration_progress()
     }
 
-    /// Starts over: new calibration, no previous face.
+    /// Starts over: new calibration, no previous face, levels from frame 0.
     pub fn reset(&mut self) {
         self.synth.reset();
+        self.levels.reset();
+        self.frames.reset();
     }
 }
 
@@ -498,6 +580,72 @@ mod tests {
             }
         }
         out
+    }
+
+    /// What the worklet gets from `samples`: every face record and level with the number of the
+    /// quantum at which it came, calling [`LiveSynth::process`] for every quantum or, with
+    /// `gather`, only once the input buffer holds [`LiveSynth::samples_needed`] samples.
+    #[allow(clippy::type_complexity)]
+    fn worklet_stream(
+        live: &mut LiveSynth,
+        samples: &[f32],
+        gather: bool,
+    ) -> (Vec<(usize, Vec<f32>)>, Vec<(usize, f32)>, usize) {
+        let (mut faces, mut levels, mut calls) = (Vec::new(), Vec::new(), 0);
+        let mut pending = 0;
+        let quanta = samples.len().div_ceil(QUANTUM);
+        for (q, block) in samples.chunks(QUANTUM).enumerate() {
+            live.input[pending..pending + block.len()].copy_from_slice(block);
+            pending += block.len();
+            // The last quantum hands on what is left, as a stream that goes on would later.
+            if gather && pending < live.samples_needed() && q + 1 < quanta {
+                continue;
+            }
+            let n = live.process(pending);
+            calls += 1;
+            pending = 0;
+            for rec in live.faces[..n * FACE_STRIDE].chunks_exact(FACE_STRIDE) {
+                faces.push((q, rec.to_vec()));
+            }
+            let at = live.levels_ptr();
+            assert_eq!(at, live.levels.completed().as_ptr());
+            levels.extend(live.levels.completed().iter().map(|&l| (q, l)));
+        }
+        (faces, levels, calls)
+    }
+
+    #[test]
+    fn gathering_quanta_until_a_frame_is_due_changes_no_face_and_delays_none() {
+        let model = default_model();
+        for rate in [16_000, 44_100] {
+            let samples = speech_like(rate, 2.0, 3);
+            let build = || {
+                let norm = live_normalisation(0.0, false).expect("adaptive");
+                LiveSynth::with_model(model.clone(), rate, norm, true).expect("live synthesiser")
+            };
+            let mut each = build();
+            let mut gathered = build();
+            for round in 0..2 {
+                let (faces, levels, calls) = worklet_stream(&mut each, &samples, false);
+                let (faces_g, levels_g, calls_g) = worklet_stream(&mut gathered, &samples, true);
+                assert!(faces.len() > 150, "{rate} Hz: {} faces", faces.len());
+                // The same records, bit for bit, at the same quanta.
+                assert_eq!(faces, faces_g, "{rate} Hz, round {round}");
+                // Levels: the same values, each at most one 10 ms frame (and a quantum) later.
+                assert_eq!(levels.len(), levels_g.len());
+                let frame_quanta = (rate as usize / 100).div_ceil(QUANTUM) + 1;
+                for ((q, level), (q_g, level_g)) in levels.iter().zip(&levels_g) {
+                    assert_eq!(level.to_bits(), level_g.to_bits());
+                    assert!(q_g >= q && q_g - q <= frame_quanta, "{rate} Hz: quantum {q} -> {q_g}");
+                }
+                // One call per 10 ms frame instead of one per quantum.
+                let frames = samples.len() * 100 / rate as usize;
+                assert!(calls_g <= frames + 2, "{rate} Hz: {calls_g} calls");
+                assert_eq!(calls, samples.len().div_ceil(QUANTUM));
+                each.reset();
+                gathered.reset();
+            }
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@ pub mod panic;
 
 use wasm_bindgen::prelude::*;
 
-use crate::audio::level::RmsMeter;
+use crate::audio::level::{RmsMeter, LEVEL_FRAMES_PER_SECOND};
 
 /// The sample rates the engine takes, as `[min, max]` in Hz (live and offline alike), so
 /// JavaScript can tell a device rate it must resample from a model error.
@@ -43,12 +43,72 @@ pub(crate) fn clamp_to_buffer(len: usize, capacity: usize, dropped: &mut u32) ->
     }
 }
 
-/// Streaming 10 ms RMS meter for the AudioWorklet (see [`RmsMeter`]).
+/// The 10 ms levels of a stream, kept for JavaScript to read in bulk, and where the next level
+/// ends: the part [`LevelMeter`] and [`engine::LiveSynth`] share.
+pub(crate) struct StreamLevels {
+    meter: RmsMeter,
+    levels: Vec<f32>,
+    /// Samples consumed since the start (or the last reset).
+    consumed: u64,
+}
+
+impl StreamLevels {
+    /// Levels for blocks of up to `max_block` samples; all buffers are allocated here.
+    pub(crate) fn new(meter: RmsMeter, max_block: usize) -> Self {
+        let levels = Vec::with_capacity(meter.max_frames_per_block(max_block));
+        Self {
+            meter,
+            levels,
+            consumed: 0,
+        }
+    }
+
+    /// Meters `block` (at most `max_block` samples); returns the levels it completed, readable
+    /// at [`ptr`](Self::ptr).
+    pub(crate) fn push(&mut self, block: &[f32]) -> usize {
+        self.levels.clear();
+        let levels = &mut self.levels;
+        // `levels` was sized for the largest block, so these pushes never reallocate.
+        self.meter.push(block, |rms| levels.push(rms));
+        self.consumed += block.len() as u64;
+        self.levels.len()
+    }
+
+    /// Samples still missing before the next level is complete (at least 1). Level `k` ends at
+    /// sample `round((k + 1) * rate / 100)`, halves rounded up, as [`RmsMeter`] frames it.
+    pub(crate) fn samples_needed(&self) -> usize {
+        let fps = u64::from(LEVEL_FRAMES_PER_SECOND);
+        let end = ((self.meter.frames_emitted() + 1) * u64::from(self.meter.sample_rate())
+            + fps / 2)
+            / fps;
+        end.saturating_sub(self.consumed).max(1) as usize
+    }
+
+    pub(crate) fn ptr(&self) -> *const f32 {
+        self.levels.as_ptr()
+    }
+
+    pub(crate) fn completed(&self) -> &[f32] {
+        &self.levels
+    }
+
+    pub(crate) fn meter(&self) -> &RmsMeter {
+        &self.meter
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.meter.reset();
+        self.levels.clear();
+        self.consumed = 0;
+    }
+}
+
+/// Streaming 10 ms RMS meter for the AudioWorklet (see [`RmsMeter`]), for a page without a
+/// model: with one, [`engine::LiveSynth`] meters the same input in the same call.
 #[wasm_bindgen]
 pub struct LevelMeter {
-    meter: RmsMeter,
+    levels: StreamLevels,
     input: Vec<f32>,
-    levels: Vec<f32>,
     dropped: u32,
     panic_armed: bool,
 }
@@ -91,33 +151,40 @@ impl LevelMeter {
     /// The `i`-th level completed by the last [`process`](Self::process) call, as linear RMS
     /// (full scale = 1); `undefined` when `i` is out of range.
     pub fn level(&self, i: usize) -> Option<f32> {
-        self.levels.get(i).copied()
+        self.levels.completed().get(i).copied()
     }
 
     /// Number of levels completed by the last [`process`](Self::process) call.
     pub fn level_count(&self) -> usize {
-        self.levels.len()
+        self.levels.completed().len()
     }
 
-    /// Address of the levels completed by the last call, for reading them in bulk.
+    /// Address of the levels completed by the last call, for reading them in bulk. It never
+    /// changes: the buffer is allocated once at its full size.
     pub fn levels_ptr(&self) -> *const f32 {
-        self.levels.as_ptr()
+        self.levels.ptr()
+    }
+
+    /// Samples still missing before the next level is complete (at least 1): the worklet
+    /// gathers that many in the input buffer and calls [`process`](Self::process) once, instead
+    /// of once per render quantum, and gets each level at the quantum that completes it.
+    pub fn samples_needed(&self) -> usize {
+        self.levels.samples_needed()
     }
 
     /// Total 10 ms frames completed since the start (or the last [`reset`](Self::reset)).
     pub fn frames_emitted(&self) -> f64 {
-        self.meter.frames_emitted() as f64
+        self.levels.meter().frames_emitted() as f64
     }
 
     /// Sample rate in Hz.
     pub fn sample_rate(&self) -> u32 {
-        self.meter.sample_rate()
+        self.levels.meter().sample_rate()
     }
 
     /// Forgets the stream: the next sample starts frame 0.
     pub fn reset(&mut self) {
-        self.meter.reset();
-        self.levels.clear();
+        self.levels.reset();
     }
 
     /// Test hook: the next [`process`](Self::process) call panics, as a bug in the engine would,
@@ -131,11 +198,9 @@ impl LevelMeter {
 
 impl LevelMeter {
     fn from_meter(meter: RmsMeter) -> Self {
-        let levels = Vec::with_capacity(meter.max_frames_per_block(LEVEL_INPUT_CAPACITY));
         Self {
-            meter,
+            levels: StreamLevels::new(meter, LEVEL_INPUT_CAPACITY),
             input: vec![0.0; LEVEL_INPUT_CAPACITY],
-            levels,
             dropped: 0,
             panic_armed: false,
         }
@@ -146,11 +211,7 @@ impl LevelMeter {
         if std::mem::take(&mut self.panic_armed) {
             panic!("LevelMeter.process: panic requested by the test hook");
         }
-        self.levels.clear();
-        let levels = &mut self.levels;
-        // `levels` was sized for the largest block, so these pushes never reallocate.
-        self.meter.push(&self.input[..len], |rms| levels.push(rms));
-        self.levels.len()
+        self.levels.push(&self.input[..len])
     }
 }
 
@@ -161,7 +222,7 @@ mod tests {
     #[test]
     fn quanta_written_to_the_input_buffer_yield_levels() {
         let mut meter = LevelMeter::from_meter(RmsMeter::new(48_000).unwrap());
-        let capacity_before = meter.levels.capacity();
+        let capacity_before = meter.levels.levels.capacity();
         let mut total = 0;
         for _ in 0..375 {
             meter.input[..128].fill(0.5);
@@ -173,7 +234,25 @@ mod tests {
         // 375 quanta of 128 samples are exactly one second: 100 frames.
         assert_eq!(total, 100);
         assert_eq!(meter.frames_emitted(), 100.0);
-        assert_eq!(meter.levels.capacity(), capacity_before);
+        assert_eq!(meter.levels.levels.capacity(), capacity_before);
+    }
+
+    #[test]
+    fn samples_needed_says_when_the_next_level_completes() {
+        // 22.05 kHz frames alternate between 221 and 220 samples; 44.1 kHz is the odd rate of
+        // the demo. One sample at a time: a level appears exactly when the meter said it would.
+        for rate in [22_050, 44_100, 48_000] {
+            let mut meter = LevelMeter::from_meter(RmsMeter::new(rate).unwrap());
+            let mut levels = 0;
+            for n in 0..rate as usize {
+                let needed = meter.samples_needed();
+                meter.input[0] = (n % 7) as f32 * 0.1;
+                let completed = meter.process(1);
+                assert_eq!(completed == 1, needed == 1, "{rate} Hz, sample {n}");
+                levels += completed;
+            }
+            assert_eq!(levels, 100, "{rate} Hz");
+        }
     }
 
     #[test]

@@ -1,10 +1,20 @@
-// AudioWorkletProcessor 'lipsync-processor': hands every render quantum to Rust, both to the
-// 10 ms level meter and to the live lip-sync engine (LiveSynth), and hands faces to the page.
+// AudioWorkletProcessor 'lipsync-processor': hands the microphone's samples to Rust, to the live
+// lip-sync engine (LiveSynth, which also computes the 10 ms levels in the same call) or, without
+// a model, to the level meter alone (LevelMeter), and hands faces and levels to the page.
 //
 // The page compiles the wasm module once and passes it in processorOptions.module, with the model
-// file's bytes in processorOptions.model (optional: without them only the meter runs). Per
-// quantum nothing is allocated on the Rust side and the JS side reuses its records and its views
-// of wasm memory.
+// file's bytes in processorOptions.model (optional: without them only the meter runs). Nothing is
+// allocated per quantum on either side: the JS side reuses its records and its views of wasm
+// memory.
+//
+// Calls into wasm: each render quantum (128 samples) is only copied into the engine's input
+// buffer, at the end of what is already there; the engine is called when the buffer holds the
+// samples its next 10 ms frame needs (samples_needed(): the front end analyses a frame once the
+// input reaches the end of its window, and only then can a face come). So the engine runs once
+// per 10 ms frame instead of once per quantum, and every face comes at the same quantum, with the
+// same bits, as quantum by quantum (src/wasm/engine.rs tests it). Levels come with the frame after
+// theirs at worst (under 10 ms later). Entering JS and wasm cold once per quantum, not the
+// arithmetic, was half of the processor's cost on the audio thread (bench/README.md).
 //
 // Transport (processorOptions.ring): in a cross-origin isolated page lipsync.js passes a
 // SharedArrayBuffer and faces and levels are written into it (face-ring.js); no message is posted
@@ -21,8 +31,9 @@
 // lipsync.js then replaces the node. A sample rate the engine does not take is not a failure:
 // 'ready' says so (rateError) and only the meter runs.
 //
-// Timing: every quantum's work (meter, engine, faces out) is timed and summed per 40 ms of audio
-// (counted in samples, not by a clock). The clock is performance.now() where the worklet has it;
+// Timing: every call's work (engine and meter, faces out) is timed and summed per 40 ms of audio
+// (counted in samples, not by a clock); the quanta that are only copied are not timed, which
+// spares two clock reads per quantum. The clock is performance.now() where the worklet has it;
 // Chromium's worklet has only Date.now() (1 ms steps): a quantum's delta is then 0 or 1 ms, whose
 // mean over many frames is the true cost only if quanta start at random points of the
 // millisecond. Timer-driven audio devices (headless Chromium's) start each callback just after a
@@ -44,8 +55,8 @@ const LEVELS_PER_MESSAGE = 5;
 const FACES_PER_MESSAGE = 2;
 /** 40 ms frames kept for the statistics (10 s). */
 const TIMING_HISTORY = 250;
-/** Quanta between statistics messages (about one second at 48 kHz). */
-const STATS_QUANTA = 375;
+/** Seconds of audio between statistics messages. */
+const STATS_SECONDS = 1;
 /** The best clock the worklet has, in ms. */
 const clock = typeof globalThis.performance?.now === 'function'
   ? { now: () => globalThis.performance.now(), name: 'performance.now()', stepMs: 0 }
@@ -64,9 +75,13 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.failed = false;
     this.meter = null;
     this.synth = null;
+    // What process() feeds: the synth when there is one, else the meter; its input buffer holds
+    // `pending` samples not yet handed on, and it is called once `due` samples are there.
+    this.engine = null;
+    this.pending = 0;
+    this.due = 1;
     this.view = null;
     this.viewsOf = null;
-    this.synthView = null;
     this.nextFrame = 0;
     this.batch = new Float32Array(LEVELS_PER_MESSAGE);
     this.batchCount = 0;
@@ -85,7 +100,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       postMs: 0,
       totalFrames: 0,
       samplesPerFrame: 0.04 * sampleRate,
-      quantaSinceStats: 0,
+      samplesSinceStats: 0,
     };
     this.statsMessage = {
       type: 'stats', meanMs: 0, p99Ms: 0, frames: 0, batches: 0, dropped: 0, calibration: 1, clock: clock.name, clockStepMs: clock.stepMs,
@@ -109,8 +124,6 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       const wasm = initSync({ module });
       this.memory = wasm.memory;
       this.meter = new LevelMeter(Math.round(sampleRate));
-      this.inputPtr = this.meter.input_ptr();
-      this.capacity = this.meter.input_capacity();
       this.stride = faceStride();
       // grid 'face': only the 40 ms decisions (kind 0, the record's last number) are handed on.
       this.decisionsOnly = opts.grid === 'face';
@@ -146,7 +159,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
           this.port.postMessage({ type: 'model-error', message: err instanceof Error ? err.message : String(err) });
         }
       }
-      this.refreshView();
+      if (!this.synth) this.feed(this.meter);
       this.port.postMessage({
         type: 'ready', sampleRate, inputCapacity: this.capacity, synth: this.synth !== null, rateError,
       });
@@ -166,8 +179,19 @@ class LipsyncProcessor extends AudioWorkletProcessor {
       this.synth = null;
       throw new Error('this engine build cannot wait for the calibration (waitForCalibration): rebuild the wasm');
     }
-    this.synthPtr = this.synth.input_ptr();
-    this.synthCapacity = this.synth.input_capacity();
+    this.feed(this.synth);
+  }
+
+  /** Makes `engine` (the synth or the meter) the one process() feeds, from an empty buffer. Its
+   * input, level and face buffers never move (each is allocated once at its full size). */
+  feed(engine) {
+    this.engine = engine;
+    this.inputPtr = engine.input_ptr();
+    this.capacity = engine.input_capacity();
+    this.levelsAt = engine.levels_ptr() >> 2;
+    this.facesPtr = engine === this.synth ? this.synth.faces_ptr() : 0;
+    this.pending = 0;
+    this.due = engine.samples_needed();
     this.viewsOf = null;
     this.refreshView();
   }
@@ -180,12 +204,8 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.viewsOf = buffer;
     this.memoryF32 = new Float32Array(buffer);
     this.view = new Float32Array(buffer, this.inputPtr, this.capacity);
-    if (!this.synth) return;
-    this.synthView = new Float32Array(buffer, this.synthPtr, this.synthCapacity);
-    // The face buffer never moves (it is allocated once at its full size), so one view of all
-    // of wasm memory from its address on serves every call.
-    const ptr = this.synth.faces_ptr();
-    this.facesView = new Float32Array(buffer, ptr, (buffer.byteLength - ptr) >> 2);
+    // One view of all of wasm memory from the face buffer's address on serves every call.
+    if (this.facesPtr) this.facesView = new Float32Array(buffer, this.facesPtr, (buffer.byteLength - this.facesPtr) >> 2);
   }
 
   onMessage(data) {
@@ -193,6 +213,8 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     try {
       if (data?.type === 'reset') {
         this.meter.reset();
+        // Samples short of a frame: the stream they belong to is over.
+        this.pending = 0;
         this.nextFrame = 0;
         this.batchCount = 0;
         this.streamFrames = 0;
@@ -207,6 +229,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         } else if (this.synth) {
           this.synth.reset();
         }
+        this.due = this.engine.samples_needed();
         this.timing.count = 0;
         this.timing.frameMs = 0;
         this.timing.frameSamples = 0;
@@ -215,10 +238,12 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.timing.totalFrames = 0;
         this.messages = 0;
       } else if (data?.type === 'test-panic' && this.testHooks) {
-        this.meter.panic_on_next_process();
+        this.engine.panic_on_next_process();
       } else if (data?.type === 'test-overflow' && this.testHooks && this.synth) {
         // The engine clamps the block and counts it; the next statistics show it.
-        this.synth.process(this.synthCapacity + 1);
+        this.synth.process(this.capacity + 1);
+        this.pending = 0;
+        this.due = this.synth.samples_needed();
       }
     } catch (err) {
       this.fail(err, 'reset');
@@ -230,11 +255,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     try {
       const input = inputs[0];
       // No source connected: the input has no channels; the engine waits.
-      if (input !== undefined && input.length > 0) {
-        const started = clock.now();
-        this.consume(input[0]);
-        this.account(clock.now() - started, input[0].length);
-      }
+      if (input !== undefined && input.length > 0) this.take(input[0]);
     } catch (err) {
       this.fail(err, 'process');
       return false;
@@ -242,25 +263,57 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     return true;
   }
 
-  consume(samples) {
-    const step = Math.min(this.capacity, this.synth ? this.synthCapacity : this.capacity);
-    for (let offset = 0; offset < samples.length; offset += step) {
-      const piece = offset === 0 && samples.length <= step
-        ? samples
-        : samples.subarray(offset, Math.min(samples.length, offset + step));
-      this.consumeBlock(piece, piece.length);
+  /** Appends a quantum to the engine's input buffer; runs the engine once its next frame is
+   * due (or the buffer would overflow). */
+  take(samples) {
+    // Another processor of this scope may have grown the shared wasm memory, which detaches
+    // every view of it: a detached view has length 0 (a property read, not a call).
+    if (this.view.length === 0) this.refreshView();
+    const length = samples.length;
+    if (this.pending + length <= this.capacity) {
+      this.view.set(samples, this.pending);
+      this.pending += length;
+      if (this.pending >= this.due) this.run();
+      return;
+    }
+    // A block beyond the buffer (never 128-sample quanta): what is there first, then in pieces.
+    if (this.pending > 0) this.run();
+    for (let offset = 0; offset < length; offset += this.capacity) {
+      const end = Math.min(length, offset + this.capacity);
+      this.view.set(end - offset === length ? samples : samples.subarray(offset, end), 0);
+      this.pending = end - offset;
+      this.run();
     }
   }
 
-  consumeBlock(block, length) {
+  /** Hands the buffered samples to the engine (and its level meter); hands on what came. */
+  run() {
+    const started = clock.now();
+    const length = this.pending;
+    this.pending = 0;
     this.streamFrames += length;
+    const completed = this.engine.process(length);
+    // A call may have made wasm memory grow in principle; the views are checked first.
     this.refreshView();
-    this.view.set(block);
-    const completed = this.meter.process(length);
-    // The levels in bulk from wasm memory: a call per level would box each one as a number.
-    const levelsAt = completed > 0 ? this.meter.levels_ptr() >> 2 : 0;
-    for (let i = 0; i < completed; i++) {
-      const level = this.memoryF32[levelsAt + i];
+    if (this.synth) {
+      this.handLevels(this.synth.level_count());
+      if (completed > 0) {
+        const posting = clock.now();
+        this.handOn(completed);
+        this.timing.postMs += clock.now() - posting;
+      }
+    } else {
+      this.handLevels(completed);
+    }
+    this.due = this.engine.samples_needed();
+    this.account(clock.now() - started, length);
+  }
+
+  /** Hands on the `count` levels the last call completed (read in bulk from wasm memory: a call
+   * per level would box each one as a number). */
+  handLevels(count) {
+    for (let i = 0; i < count; i++) {
+      const level = this.memoryF32[this.levelsAt + i];
       if (this.ring) {
         this.ring.writeLevel(level, this.epoch, this.nextFrame++);
         continue;
@@ -273,21 +326,10 @@ class LipsyncProcessor extends AudioWorkletProcessor {
         this.timing.postMs += clock.now() - posting;
       }
     }
-    if (this.synth) {
-      this.synthView.set(block);
-      const faces = this.synth.process(length);
-      if (faces > 0) {
-        const posting = clock.now();
-        this.handOn(faces);
-        this.timing.postMs += clock.now() - posting;
-      }
-    }
   }
 
   /** Writes the `count` new faces into the ring, or adds them to the batch and posts it when full. */
   handOn(count) {
-    // A face may have made wasm memory grow in principle; the views are checked first.
-    this.refreshView();
     const all = this.facesView;
     const stride = this.stride;
     const streamTime = this.streamFrames / sampleRate;
@@ -321,23 +363,23 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.batchCount = 0;
   }
 
-  /** Adds one quantum's cost to the current 40 ms frame; closes frames and sends statistics. */
+  /** Adds one call's cost to the current 40 ms frame; closes frames and sends statistics. */
   account(ms, samples) {
     const t = this.timing;
     t.frameMs += ms;
     t.totalMs += ms;
     t.frameSamples += samples;
     if (t.frameSamples >= t.samplesPerFrame) {
-      // The quantum that crosses a frame boundary counts in the frame it completes.
+      // The call that crosses a frame boundary counts in the frame it completes.
       t.costs[t.count % TIMING_HISTORY] = t.frameMs;
       t.count++;
       t.totalFrames++;
       t.frameMs = 0;
       t.frameSamples -= t.samplesPerFrame;
     }
-    t.quantaSinceStats++;
-    if (t.quantaSinceStats >= STATS_QUANTA && t.count > 0) {
-      t.quantaSinceStats = 0;
+    t.samplesSinceStats += samples;
+    if (t.samplesSinceStats >= STATS_SECONDS * sampleRate && t.count > 0) {
+      t.samplesSinceStats = 0;
       this.sendStats();
     }
   }
