@@ -44,7 +44,7 @@ function speakerTrack(csvPath) {
 
 /** GRID clips of `split` back to back at 48 kHz, and the speaker's lip height on the file's
  * clock. */
-function gridInput(corpus, work, clips, split) {
+export function gridInput(corpus, work, clips, split) {
   const index = readFileSync(join(corpus, 'index.csv'), 'utf8').trim().split('\n').slice(1).map((l) => l.split(','));
   const ids = index.filter((r) => r[r.length - 1] === split).map((r) => r[0]).slice(0, clips);
   if (ids.length < clips) throw new Error(`${corpus}: fewer than ${clips} ${split} clips`);
@@ -66,7 +66,7 @@ function gridInput(corpus, work, clips, split) {
 
 /** Headless Chromium with `wav` as its microphone on the demo page (`webDir`, models from
  * `modelDir`); `body(page)` measures. */
-async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
+async function withPage({ repo, pkgDir, webDir, modelDir, wav, log, browserArgs = [] }, body) {
   const { chromium } = await import('@playwright/test');
   const server = await startAppServer(repo, pkgDir, modelDir, webDir);
   const browser = await chromium.launch({
@@ -75,6 +75,7 @@ async function withPage({ repo, pkgDir, webDir, modelDir, wav, log }, body) {
       '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
       '--disable-component-update', '--disable-sync', '--autoplay-policy=no-user-gesture-required',
       '--use-fake-ui-for-media-stream', '--use-fake-device-for-media-stream', `--use-file-for-fake-audio-capture=${wav}`,
+      ...browserArgs,
     ],
   });
   try {
@@ -102,7 +103,7 @@ function threadCosts(threads, before, after, streamSeconds) {
  * One microphone run of `seconds` (audio clock) on the demo page with `wav` as the fake
  * microphone. Returns what the page recorded.
  */
-function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ab = false, ...where }) {
+export function pageRun({ work, wav, seconds, query, modelDir = join(work, 'models'), replay = false, ab = false, ...where }) {
   return withPage({ ...where, wav, modelDir }, async (page, url) => {
     await page.goto(`${url}/index.html${query}`);
     await page.waitForFunction(() => /Ready/.test(document.getElementById('status').textContent), null, { timeout: 30_000 });
@@ -403,24 +404,24 @@ function analyseSession(s, kind, input) {
  * `split` ('test' for the figures, 'train' to tune the drawing) from `corpus`. `query` goes to
  * the page (e.g. '?ahead=0.02'); `webDir` serves another copy of the page (default web/).
  */
-export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, quick = false, query = '', split = 'test', webDir, log = console.log }) {
+export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, quick = false, query = '', split = 'test', webDir, browserArgs = [], log = console.log }) {
   mkdirSync(join(work, 'models'), { recursive: true });
   copyFileSync(model, join(work, 'models', 'default.lsm'));
-  const out = { generatedAt: new Date().toISOString(), loadAverageBefore: loadavg(), query, clockNote: 'audible = getOutputTimestamp(); render = the page\'s drawing clock (audio consumed by the worklet)' };
+  const out = { generatedAt: new Date().toISOString(), loadAverageBefore: loadavg(), query, browserArgs, clockNote: 'audible = getOutputTimestamp(); render = the page\'s drawing clock (audio consumed by the worklet)' };
   const bursts = { wav: join(work, 'aah_bursts48.wav'), bursts: inputs.aah.bursts };
   const burstSeconds = readWav(bursts.wav).samples.length / RATE;
   log(`drawn: "aah" bursts, ${burstSeconds.toFixed(1)} s through the page's microphone`);
-  out.aah = analyseSession(await pageRun({ repo, work, pkgDir, webDir, wav: bursts.wav, seconds: burstSeconds + 1, query, log }), 'bursts', bursts);
+  out.aah = analyseSession(await pageRun({ repo, work, pkgDir, webDir, browserArgs, wav: bursts.wav, seconds: burstSeconds + 1, query, log }), 'bursts', bursts);
   if (existsSync(join(corpus, 'index.csv'))) {
     const grid = gridInput(corpus, work, quick ? 4 : GRID_CLIPS, split);
     log(`drawn: ${grid.clips.length} GRID ${split} clips, ${grid.seconds.toFixed(1)} s through the page's microphone (faces through shared memory, then the processor replayed)`);
-    const played = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true, ab: true });
+    const played = await pageRun({ repo, work, pkgDir, webDir, browserArgs, wav: grid.wav, seconds: grid.seconds + 1, query, log, replay: true, ab: true });
     out.grid = analyseSession(played, 'speech', grid);
     out.grid.processorReplay = played.replayed;
     out.grid.processorAB = played.processorAB;
     // The same page as on a host without COOP/COEP: the faces posted in batches.
     log(`drawn: the same clips with ?transport=message (the path of a page without cross-origin isolation)`);
-    const posted = await pageRun({ repo, work, pkgDir, webDir, wav: grid.wav, seconds: grid.seconds + 1, query: withParam(query, 'transport', 'message'), log, ab: true });
+    const posted = await pageRun({ repo, work, pkgDir, webDir, browserArgs, wav: grid.wav, seconds: grid.seconds + 1, query: withParam(query, 'transport', 'message'), log, ab: true });
     out.gridMessages = analyseSession(posted, 'speech', grid);
     out.gridMessages.processorAB = posted.processorAB;
   } else {
@@ -434,8 +435,8 @@ export async function drawnBench({ repo, work, pkgDir, model, corpus, inputs, qu
   log(`drawn: audio-thread CPU of the graph alone and of the meter-only page, ${seconds} s each`);
   const emptyModels = join(work, 'no-models');
   mkdirSync(emptyModels, { recursive: true });
-  const graph = await graphOnly({ repo, pkgDir, webDir, modelDir: emptyModels, wav: control, seconds, log });
-  const meter = await pageRun({ repo, work, pkgDir, webDir, wav: control, seconds, query, log, modelDir: emptyModels });
+  const graph = await graphOnly({ repo, pkgDir, webDir, browserArgs, modelDir: emptyModels, wav: control, seconds, log });
+  const meter = await pageRun({ repo, work, pkgDir, webDir, browserArgs, wav: control, seconds, query, log, modelDir: emptyModels });
   out.audioThread = {
     graphOnly: { sampleRate: graph.sampleRate, seconds: graph.seconds, cpuMsPer40: sumCpu(graph.threads) },
     meterOnly: { sampleRate: meter.sampleRate, seconds: meter.streamSeconds, cpuMsPer40: sumCpu(meter.threads), worklet: summariseStats(meter.stats) },

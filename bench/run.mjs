@@ -23,6 +23,12 @@
 //           URL query for the demo page in the drawn-mouth bench (e.g. '?ahead=0.04')
 // --page-dir DIR
 //           the page to serve in the drawn-mouth bench instead of web/ (another checkout's web/)
+// --pkg-dir DIR
+//           with --only drawn: serve that wasm build (another checkout's web/pkg) instead of
+//           building one, to compare two versions of the page and engine under the same load
+// --browser-arg ARG
+//           an extra Chromium switch for the drawn-mouth bench (repeatable), e.g.
+//           '--js-flags=--no-wasm-dynamic-tiering' to see what V8's tiers cost the worklet
 // --drawn-split S
 //           GRID split the drawn-mouth bench plays (default test; train to tune the drawing)
 // Needs: cargo, wasm-pack, espeak-ng, sox, /usr/bin/chromium. Run-time files go to bench/.work
@@ -60,6 +66,8 @@ function parseArgs(argv) {
     else if (a === '--page-query') o.pageQuery = argv[++i];
     else if (a === '--drawn-split') o.drawnSplit = argv[++i];
     else if (a === '--page-dir') o.pageDir = resolve(argv[++i]);
+    else if (a === '--pkg-dir') o.pkgDir = resolve(argv[++i]);
+    else if (a === '--browser-arg') o.browserArgs = [...(o.browserArgs ?? []), argv[++i]];
     else if (a.startsWith('--skip-')) o.skip.add(a.slice(7));
     else throw new Error(`unknown argument ${a} (see the header of bench/run.mjs)`);
   }
@@ -327,14 +335,14 @@ async function frontEndOnly(opts, haveModel) {
 /** The demo page's drawn mouth (bench/drawn.mjs) on the run's "aah" bursts and GRID clips. */
 function drawn(opts, inputs) {
   step('drawn mouth: the demo page with the bursts and GRID clips as its microphone');
-  return drawnBench({ repo, work, pkgDir: PKG_DIR, model: opts.model, corpus: opts.corpus, inputs, quick: opts.quick, query: opts.pageQuery ?? '', split: opts.drawnSplit ?? 'test', webDir: opts.pageDir });
+  return drawnBench({ repo, work, pkgDir: opts.pkgDir ?? PKG_DIR, model: opts.model, corpus: opts.corpus, inputs, quick: opts.quick, query: opts.pageQuery ?? '', split: opts.drawnSplit ?? 'test', webDir: opts.pageDir, browserArgs: opts.browserArgs ?? [] });
 }
 
 /** `--only drawn`: the drawn-mouth bench alone, into the `drawn` section of the --out file. */
 async function drawnOnly(opts) {
   step('inputs (espeak-ng, sox)');
   const inputs = prepareInputs();
-  buildWasm(opts);
+  if (!opts.pkgDir) buildWasm(opts);
   const section = await drawn(opts, inputs);
   const results = existsSync(opts.out) ? JSON.parse(readFileSync(opts.out, 'utf8')) : {};
   results.drawn = section;

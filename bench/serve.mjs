@@ -6,7 +6,7 @@
 import { createServer } from 'node:http';
 import { createReadStream } from 'node:fs';
 import { stat } from 'node:fs/promises';
-import { extname, join, normalize, sep } from 'node:path';
+import { extname, join, normalize, resolve, sep } from 'node:path';
 
 const types = {
   '.html': 'text/html; charset=utf-8',
@@ -68,7 +68,7 @@ function benchMounts(repoRoot, pkgDir) {
  * /models/, and bench/web and the run's files at /bench/ and /work/ for the bench's own code. */
 export function startAppServer(repoRoot, pkgDir, modelDir, webDir = join(repoRoot, 'web')) {
   return startServer(repoRoot, pkgDir, [
-    { prefix: '/pkg/', dir: join(repoRoot, pkgDir) },
+    { prefix: '/pkg/', dir: resolve(repoRoot, pkgDir) },
     { prefix: '/models/', dir: modelDir },
     { prefix: '/bench/', dir: join(repoRoot, 'bench/web') },
     { prefix: '/work/', dir: join(repoRoot, 'bench/.work') },

@@ -48,7 +48,8 @@ test('a worklet whose engine panics is replaced, says so once, and faces flow ag
     const restart = await page.evaluate(() => window.lipsync.restarts.at(-1));
     console.log(`restart ${failure}: ${restart}`);
     // The Rust message (from the panic hook), not just "unreachable".
-    expect(restart).toMatch(/Rust panic: panicked at src\/wasm\/mod\.rs:\d+:\d+:\s+LevelMeter\.process: panic requested by the test hook/);
+    // With a model the engine meters the levels too: its call is the one that panics.
+    expect(restart).toMatch(/Rust panic: panicked at src\/wasm\/engine\.rs:\d+:\d+:\s+LiveSynth\.process: panic requested by the test hook/);
     await expect(page.locator('#status')).toHaveText(/The audio engine failed and was restarted/);
     const after = await liveFaceCount(page);
     await expect.poll(() => liveFaceCount(page), { timeout: 10_000 }).toBeGreaterThan(after + 25);
