@@ -98,6 +98,10 @@ fn the_engine_meters_its_input_in_the_same_call_and_says_when_its_next_frame_is_
     assert!(calls <= 101, "{calls} calls");
     assert!(faces >= 90, "{faces} faces");
     let reference = rms_track(&signal, RATE).expect("48 kHz");
-    assert!(levels.len() + 1 >= reference.len(), "{} levels", levels.len());
+    assert!(
+        levels.len() + 1 >= reference.len(),
+        "{} levels",
+        levels.len()
+    );
     assert_eq!(levels[..], reference[..levels.len()]);
 }

@@ -12,12 +12,12 @@
 use wasm_bindgen::prelude::*;
 
 use crate::audio::decode::decode_bytes;
+use crate::audio::level::{LevelError, RmsMeter};
 use crate::decoding::{
     realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceKind, LiveFace,
     RealtimeOptions, RealtimeSynth, SearchKind, DEFAULT_SOFT_TEMPERATURE,
 };
 use crate::face::{FaceFrame, FaceShape, Source, FACE_FRAME_MS, SHAPE_DIMS};
-use crate::audio::level::{LevelError, RmsMeter};
 use crate::features::{FeatureError, FrameTiming, Normalisation, CALIBRATION_SECONDS};
 use crate::model::{from_bytes, Model, ModelError};
 use crate::output;
@@ -636,7 +636,10 @@ mod tests {
                 let frame_quanta = (rate as usize / 100).div_ceil(QUANTUM) + 1;
                 for ((q, level), (q_g, level_g)) in levels.iter().zip(&levels_g) {
                     assert_eq!(level.to_bits(), level_g.to_bits());
-                    assert!(q_g >= q && q_g - q <= frame_quanta, "{rate} Hz: quantum {q} -> {q_g}");
+                    assert!(
+                        q_g >= q && q_g - q <= frame_quanta,
+                        "{rate} Hz: quantum {q} -> {q_g}"
+                    );
                 }
                 // One call per 10 ms frame instead of one per quantum.
                 let frames = samples.len() * 100 / rate as usize;

@@ -185,6 +185,9 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   /** Makes `engine` (the synth or the meter) the one process() feeds, from an empty buffer. Its
    * input, level and face buffers never move (each is allocated once at its full size). */
   feed(engine) {
+    if (typeof engine.samples_needed !== 'function') {
+      throw new Error('the wasm build is older than this worklet (no samples_needed()): rebuild it (npm run build:wasm)');
+    }
     this.engine = engine;
     this.inputPtr = engine.input_ptr();
     this.capacity = engine.input_capacity();
@@ -270,17 +273,18 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     // every view of it: a detached view has length 0 (a property read, not a call).
     if (this.view.length === 0) this.refreshView();
     const length = samples.length;
-    if (this.pending + length <= this.capacity) {
+    // No room left before the frame is due (a block larger than a quantum): what is there first.
+    if (this.pending > 0 && this.pending + length > this.capacity) this.run();
+    if (length <= this.capacity) {
       this.view.set(samples, this.pending);
       this.pending += length;
       if (this.pending >= this.due) this.run();
       return;
     }
-    // A block beyond the buffer (never 128-sample quanta): what is there first, then in pieces.
-    if (this.pending > 0) this.run();
+    // A block beyond the whole buffer (never a render quantum): in pieces of its size.
     for (let offset = 0; offset < length; offset += this.capacity) {
       const end = Math.min(length, offset + this.capacity);
-      this.view.set(end - offset === length ? samples : samples.subarray(offset, end), 0);
+      this.view.set(samples.subarray(offset, end), 0);
       this.pending = end - offset;
       this.run();
     }
