@@ -200,7 +200,8 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   }
 
   /** Memory growth detaches old views; re-create them only when that happened (one read of
-   * the memory's buffer per call: the getter is a call into the engine's runtime). */
+   * the memory's buffer: the getter is a call into the engine's runtime, so the hot path calls
+   * this only when its whole-memory view has been detached). */
   refreshView() {
     const buffer = this.memory.buffer;
     if (buffer === this.viewsOf) return;
@@ -271,7 +272,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
   take(samples) {
     // Another processor of this scope may have grown the shared wasm memory, which detaches
     // every view of it: a detached view has length 0 (a property read, not a call).
-    if (this.view.length === 0) this.refreshView();
+    if (this.memoryF32.length === 0) this.refreshView();
     const length = samples.length;
     // No room left before the frame is due (a block larger than a quantum): what is there first.
     if (this.pending > 0 && this.pending + length > this.capacity) this.run();
@@ -298,7 +299,7 @@ class LipsyncProcessor extends AudioWorkletProcessor {
     this.streamFrames += length;
     const completed = this.engine.process(length);
     // A call may have made wasm memory grow in principle; the views are checked first.
-    this.refreshView();
+    if (this.memoryF32.length === 0) this.refreshView();
     if (this.synth) {
       this.handLevels(this.synth.level_count());
       if (completed > 0) {
