@@ -102,7 +102,6 @@ fn fill_window(out: &mut [f32], half_width: f64, reach: f64, phase: f64) -> Wind
 pub struct FrameAnalyser {
     windows: WindowCache,
     spectrum: RealPowerSpectrum,
-    frame: Vec<f32>,
     power: Vec<f32>,
     bank: FilterBank,
     log_mel: Vec<f32>,
@@ -136,7 +135,6 @@ impl FrameAnalyser {
         Self {
             windows: WindowCache::new(&timing),
             spectrum,
-            frame: vec![0.0; fft_len],
             power: vec![0.0; bins],
             used_bins: band_end.max(energy_end).clamp(1, bins),
             bank,
@@ -171,13 +169,15 @@ impl FrameAnalyser {
         } else {
             0.0
         };
-        for ((dst, &x), &w) in self.frame.iter_mut().zip(samples).zip(window) {
-            *dst = (x - mean) * w;
-        }
         // Bins above the filter bank (above 8 kHz: two thirds of them at 48 kHz) would only
         // add zero-weighted terms to the sums below.
-        self.spectrum
-            .compute_bins(&self.frame, &mut self.power, self.used_bins);
+        self.spectrum.compute_windowed_bins(
+            samples,
+            window,
+            mean,
+            &mut self.power,
+            self.used_bins,
+        );
         let used = self.used_bins;
 
         let energy = dot(&self.power[..used], &self.bank.energy_weights[..used]);
