@@ -9,7 +9,7 @@
 // WEBDIR is a copy of web/ (the page and its worklet), PKGDIR its wasm build (default
 // WEBDIR/pkg); switches go to Chromium (e.g. --js-flags=--no-wasm-dynamic-tiering). Prints each
 // run and the median per build; writes nothing. Needs the model, Chromium and sox.
-import { existsSync, mkdirSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -45,7 +45,6 @@ function parseArgs(argv) {
 async function main() {
   const o = parseArgs(process.argv.slice(2));
   mkdirSync(join(work, 'models'), { recursive: true });
-  const { copyFileSync } = await import('node:fs');
   copyFileSync(o.model, join(work, 'models', 'default.lsm'));
   const grid = gridInput(o.corpus, work, 4, 'test');
   const runs = Object.fromEntries(o.builds.map((b) => [b.name, []]));
