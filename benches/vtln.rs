@@ -79,13 +79,22 @@ mod native {
         let samples = speech_like(rate, SECONDS, 3);
         let decode = DecodeSettings::recommended();
         let one = best_of(|| {
-            synthesize(&model, &samples, rate, &decode, &SmoothingSettings::default())
-                .map_or(0, |t| t.frames.len())
+            synthesize(
+                &model,
+                &samples,
+                rate,
+                &decode,
+                &SmoothingSettings::default(),
+            )
+            .map_or(0, |t| t.frames.len())
         });
         println!();
         println!("| offline, {SECONDS} s at {rate} Hz | ms | x one decode |");
         println!("|---|---:|---:|");
-        println!("| decode (exact search, soft output, refiners) | {:.1} | 1 |", one.as_secs_f64() * 1e3);
+        println!(
+            "| decode (exact search, soft output, refiners) | {:.1} | 1 |",
+            one.as_secs_f64() * 1e3
+        );
         for criterion in [WarpCriterion::Distortion, WarpCriterion::Likelihood] {
             let search = WarpSearch {
                 criterion,

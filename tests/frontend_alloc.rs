@@ -99,10 +99,15 @@ fn the_live_warp_estimate_allocates_nothing_and_switches() {
             front.finish(&mut sink);
         });
         assert_eq!(count, 0, "{norm:?}: {count} allocations");
-        assert!(front.live_warp_switches().unwrap_or(0) > 0, "{norm:?}: never switched");
+        assert!(
+            front.live_warp_switches().unwrap_or(0) > 0,
+            "{norm:?}: never switched"
+        );
         let count = counting_alloc::allocations_in(|| {
             front.reset();
-            front.push(&samples[..4_800], &mut |f: &StreamFrame| checksum += f.features[3]);
+            front.push(&samples[..4_800], &mut |f: &StreamFrame| {
+                checksum += f.features[3]
+            });
         });
         assert_eq!(count, 0, "{norm:?}: {count} allocations after reset");
         assert!(checksum.is_finite());

@@ -8,8 +8,8 @@ use lipsync_hmm::audio::transform::warp_formants;
 use lipsync_hmm::decoding::realtime::warp_reference;
 use lipsync_hmm::decoding::{search_warp, DecodeSettings, WarpCriterion, WarpSearch};
 use lipsync_hmm::features::{
-    analyse, warp_grid, LiveWarpSettings, analyse_warped, raw_frames, raw_frames_warped, Normalisation, StreamFrame,
-    StreamingFrontEnd,
+    analyse, analyse_warped, raw_frames, raw_frames_warped, warp_grid, LiveWarpSettings,
+    Normalisation, StreamFrame, StreamingFrontEnd,
 };
 use lipsync_hmm::model::{from_bytes, Model};
 
@@ -33,7 +33,10 @@ fn no_warp_gives_exactly_the_features_without_vtln() {
     let (samples, rate) = speech();
     let cfg = default_model().frontend;
     let plain = analyse(&samples, rate, &cfg).expect("analysis");
-    assert_eq!(analyse_warped(&samples, rate, &cfg, 1.0).expect("warped"), plain);
+    assert_eq!(
+        analyse_warped(&samples, rate, &cfg, 1.0).expect("warped"),
+        plain
+    );
     let raw = raw_frames(&samples, rate, &cfg).expect("raw");
     let several = raw_frames_warped(&samples, rate, &cfg, &[0.9, 1.0, 1.1]).expect("warps");
     assert_eq!(several[1], raw);
@@ -154,10 +157,14 @@ fn the_live_estimate_converges_to_the_offline_choice_on_a_long_clip() {
         );
         // Within one step of the grid at the end, and already on the right side of 1 by the
         // second half of the clip.
-        assert!((live / offline).ln().abs() <= step * 1.01, "formants {formants}: offline {offline}, live {live}");
+        assert!(
+            (live / offline).ln().abs() <= step * 1.01,
+            "formants {formants}: offline {offline}, live {live}"
+        );
         let half = &warps[warps.len() / 2..];
         assert!(
-            half.iter().all(|&w| (w - 1.0) * (1.0 - formants as f32) > 0.0),
+            half.iter()
+                .all(|&w| (w - 1.0) * (1.0 - formants as f32) > 0.0),
             "formants {formants}: the estimate was back on the wrong side of 1 late in the clip"
         );
         fe.reset();

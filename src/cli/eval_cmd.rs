@@ -150,7 +150,12 @@ fn write_warp_table(
     let search = crate::decoding::WarpSearch::recommended();
     let mut tables = Vec::new();
     let mut names = vec![Condition::Clean];
-    names.extend(conditions.iter().filter(|c| **c != Condition::Clean).cloned());
+    names.extend(
+        conditions
+            .iter()
+            .filter(|c| **c != Condition::Clean)
+            .cloned(),
+    );
     for condition in names {
         let clips = if condition == Condition::Clean {
             test.to_vec()

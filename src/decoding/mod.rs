@@ -18,11 +18,11 @@ use serde::{Deserialize, Serialize};
 pub use fine::{FaceKind, LiveFace, ProvisionalInputs};
 pub use offline::{synthesize, synthesize_analysis, synthesize_with_progress, SynthError, Track};
 pub use process_path::{LineChoice, Prev};
-pub use warp_search::{
-    choose_warp, search_warp, synthesize_warped, WarpChoice, WarpCriterion, WarpMode, WarpSearch,
-};
 pub use realtime::{
     run_realtime, run_realtime_with_features, RealtimeDecoder, RealtimeOptions, RealtimeSynth,
+};
+pub use warp_search::{
+    choose_warp, search_warp, synthesize_warped, WarpChoice, WarpCriterion, WarpMode, WarpSearch,
 };
 
 /// How face states compete on lines longer than one frame (an open point of the paper).

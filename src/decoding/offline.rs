@@ -193,12 +193,10 @@ pub fn synthesize_with_progress(
     progress: &mut dyn FnMut(f32),
 ) -> Result<Track, SynthError> {
     let analysis = features::analyse(samples, sample_rate, &model.frontend)?;
-    synthesize_analysis(model, &analysis, decode, smoothing, progress).ok_or(
-        SynthError::TooShort {
-            samples: samples.len(),
-            sample_rate,
-        },
-    )
+    synthesize_analysis(model, &analysis, decode, smoothing, progress).ok_or(SynthError::TooShort {
+        samples: samples.len(),
+        sample_rate,
+    })
 }
 
 /// The rest of [`synthesize_with_progress`] once the recording is analysed (with the model's

@@ -422,7 +422,13 @@ impl RealtimeDecoder {
 
 /// The model's codebooks of c1..c5 and c6..c12, for a live warp estimate.
 pub fn warp_reference(model: &Model) -> WarpReference {
-    let book = |g: usize| model.codebooks.get(g).map(|b| b.centroids.clone()).unwrap_or_default();
+    let book = |g: usize| {
+        model
+            .codebooks
+            .get(g)
+            .map(|b| b.centroids.clone())
+            .unwrap_or_default()
+    };
     WarpReference {
         low: book(1),
         high: book(2),

@@ -179,7 +179,8 @@ pub fn search_warp(
     search: &WarpSearch,
     decode: &DecodeSettings,
 ) -> Result<(WarpChoice, Analysis), SynthError> {
-    let mut analyses = features::analyse_warps(samples, sample_rate, &model.frontend, &search.warps)?;
+    let mut analyses =
+        features::analyse_warps(samples, sample_rate, &model.frontend, &search.warps)?;
     let choice = choose_warp(model, &analyses, search, decode);
     let chosen = analyses.swap_remove(choice.index);
     Ok((choice, chosen))

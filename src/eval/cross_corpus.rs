@@ -195,6 +195,9 @@ mod tests {
                 ("real-time".into(), realtime),
             ],
             cold_start: ColdStart::default(),
+            warps: Vec::new(),
+            warp_search_seconds: 0.0,
+            exact_decode_seconds: 0.0,
         };
         let rows = group_scores(&report, &clips);
         let row = |name: &str| rows.iter().find(|r| r.group == name).expect(name);
@@ -221,6 +224,9 @@ mod tests {
             summary: Vec::new(),
             clips: vec![("exact-offline".into(), vec![score("a", 0.5, 0.5)])],
             cold_start: ColdStart::default(),
+            warps: Vec::new(),
+            warp_search_seconds: 0.0,
+            exact_decode_seconds: 0.0,
         };
         let rows = group_scores(&report, &clips);
         assert!(rows[0].realtime_lip_height_r.is_nan());

@@ -505,11 +505,11 @@ fn calibration_from(
         .find(|&k| &test[k].info.speaker == speaker)
         .unwrap_or(i);
     let c = &test[other];
-    let a = features::analyse_warped(&c.audio.samples, c.audio.sample_rate, cfg, warp).map_err(|source| {
-        EvalError::Realtime {
+    let a = features::analyse_warped(&c.audio.samples, c.audio.sample_rate, cfg, warp).map_err(
+        |source| EvalError::Realtime {
             clip: c.info.id.clone(),
             source,
-        }
-    })?;
+        },
+    )?;
     Ok(Normalisation::fixed_from(&a))
 }

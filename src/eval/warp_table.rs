@@ -74,12 +74,13 @@ pub fn warp_table(
                 .iter()
                 .zip(&search.warps)
                 .map(|(a, &warp)| {
-                    let track = synthesize_analysis(model, a, &decode, &settings.smoothing, &mut |_| {})
-                        .ok_or(SynthError::TooShort {
-                            samples: c.audio.samples.len(),
-                            sample_rate: c.audio.sample_rate,
-                        })
-                        .map_err(failed)?;
+                    let track =
+                        synthesize_analysis(model, a, &decode, &settings.smoothing, &mut |_| {})
+                            .ok_or(SynthError::TooShort {
+                                samples: c.audio.samples.len(),
+                                sample_rate: c.audio.sample_rate,
+                            })
+                            .map_err(failed)?;
                     let shapes: Vec<FaceShape> = track.frames.iter().map(|f| f.shape).collect();
                     let score = score_clip(&c.info.id, &shapes, None, &truth.faces, &found);
                     Ok(WarpRow {

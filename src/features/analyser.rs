@@ -218,7 +218,10 @@ impl FrameAnalyser {
     /// alone (see [`candidate_frames`](Self::candidate_frames)); the active warp's frame when
     /// `index` is out of range.
     pub fn candidate_frame(&mut self, index: usize) -> RawFrame {
-        let bands = self.warp_bands.get(index).unwrap_or(&self.warp_bands[self.active_warp]);
+        let bands = self
+            .warp_bands
+            .get(index)
+            .unwrap_or(&self.warp_bands[self.active_warp]);
         let mut raw = [0.0f32; RAW_DIMS];
         raw[0] = self.last_log_energy;
         cepstra_from(
@@ -259,13 +262,8 @@ impl FrameAnalyser {
         };
         // Bins above the filter bank (above 8 kHz: two thirds of them at 48 kHz) would only
         // add zero-weighted terms to the sums below.
-        self.spectrum.compute_windowed_bins(
-            samples,
-            window,
-            mean,
-            &mut self.power,
-            self.used_bins,
-        );
+        self.spectrum
+            .compute_windowed_bins(samples, window, mean, &mut self.power, self.used_bins);
         let used = self.used_bins;
 
         let energy = dot(&self.power[..used], &self.energy_weights[..used]);

@@ -41,10 +41,10 @@ pub use silence::{
 };
 pub use streaming::{StreamFrame, StreamingFrontEnd};
 pub use timing::{frame_count, FrameTiming};
-pub use vtln_live::{LiveWarpSettings, WarpReference};
 pub use vtln::{
     check_warp, default_warp_grid, warp_grid, warp_hz, MAX_WARP, MIN_WARP, WARP_KNEE_FRACTION,
 };
+pub use vtln_live::{LiveWarpSettings, WarpReference};
 
 /// Dimensions of a raw frame: `[log_energy, c1..c12]`.
 pub const RAW_DIMS: usize = 13;

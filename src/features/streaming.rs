@@ -7,8 +7,6 @@
 //! same normalisation and the same delta kernel. Nothing is allocated after [`StreamingFrontEnd::new`].
 
 use super::analyser::FrameAnalyser;
-use super::vtln::check_warp;
-use super::vtln_live::{LiveWarp, LiveWarpSettings, WarpReference};
 use super::config::{FrontEndConfig, MeanScope};
 use super::deltas::DeltaKernel;
 use super::error::FeatureError;
@@ -19,6 +17,8 @@ use super::normalise::{
 use super::priors::StreamPriors;
 use super::silence::{db_to_log_energy, EnergyHistogram, FadingHistogram, LoneMode};
 use super::timing::FrameTiming;
+use super::vtln::check_warp;
+use super::vtln_live::{LiveWarp, LiveWarpSettings, WarpReference};
 use super::{FeatureFrame, RawFrame, RAW_DIMS};
 
 /// Largest group for [`StreamingFrontEnd::set_emit_groups`].

@@ -311,8 +311,8 @@ pub fn fingerprint_variance() -> Vec<f32> {
 /// bits.
 pub fn fingerprint_vtln() -> Vec<f32> {
     use super::{
-        analyse_warped, analyse_warps, FrontEndConfig, LiveWarpSettings, Normalisation, StreamFrame,
-        StreamingFrontEnd, WarpReference,
+        analyse_warped, analyse_warps, FrontEndConfig, LiveWarpSettings, Normalisation,
+        StreamFrame, StreamingFrontEnd, WarpReference,
     };
 
     let cfg = FrontEndConfig::default();
@@ -327,7 +327,12 @@ pub fn fingerprint_vtln() -> Vec<f32> {
             continue;
         };
         for analysis in &warped {
-            out.extend(analysis.features.iter().flat_map(|f| [f[3], f.iter().sum()]));
+            out.extend(
+                analysis
+                    .features
+                    .iter()
+                    .flat_map(|f| [f[3], f.iter().sum()]),
+            );
         }
         // 16 codewords of c1..c5 and of c6..c12 from the other signal's voiced frames.
         let voiced: Vec<_> = other
@@ -358,7 +363,8 @@ pub fn fingerprint_vtln() -> Vec<f32> {
             out.push(f32::NAN);
             continue;
         }
-        let mut sink = |f: &StreamFrame| out.extend_from_slice(&[f.features[3], f.features.iter().sum()]);
+        let mut sink =
+            |f: &StreamFrame| out.extend_from_slice(&[f.features[3], f.features.iter().sum()]);
         for block in samples.chunks(128) {
             front.push(block, &mut sink);
         }

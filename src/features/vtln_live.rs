@@ -92,12 +92,14 @@ impl LiveWarp {
         for &w in &settings.warps {
             check_warp(w)?;
         }
-        let unwarped = settings.warps.iter().position(|&w| w == 1.0).ok_or_else(|| {
-            FeatureError::InvalidConfig {
+        let unwarped = settings
+            .warps
+            .iter()
+            .position(|&w| w == 1.0)
+            .ok_or_else(|| FeatureError::InvalidConfig {
                 field: "warp",
                 reason: "the live estimate's candidates must include 1 (no warp)".into(),
-            }
-        })?;
+            })?;
         let bad = |what: &str| FeatureError::InvalidConfig {
             field: "warp",
             reason: format!("the live estimate's {what}"),
@@ -108,9 +110,8 @@ impl LiveWarp {
         if reference.high.is_empty() || reference.high.len() % 7 != 0 {
             return Err(bad("c6..c12 codebook must hold rows of 7 values"));
         }
-        if !(settings.prior.is_finite() && settings.prior >= 0.0)
-            || !(settings.margin.is_finite() && settings.margin >= 0.0)
-        {
+        let usable = |x: f32| x.is_finite() && x >= 0.0;
+        if !(usable(settings.prior) && usable(settings.margin)) {
             return Err(bad("prior and margin must be finite and at least 0"));
         }
         let n = settings.warps.len();
@@ -148,7 +149,9 @@ impl LiveWarp {
     /// Back to no warp and nothing heard.
     pub(crate) fn restart(&mut self) {
         self.active = self.unwarped;
-        self.offset_sums.iter_mut().for_each(|s| *s = [0.0; CEPSTRA]);
+        self.offset_sums
+            .iter_mut()
+            .for_each(|s| *s = [0.0; CEPSTRA]);
         self.offsets.iter_mut().for_each(|s| *s = [0.0; CEPSTRA]);
         self.distortion_sums.iter_mut().for_each(|s| *s = 0.0);
         self.counts.iter_mut().for_each(|c| *c = 0);
