@@ -135,6 +135,21 @@ impl Default for EvalSettings {
     }
 }
 
+impl EvalSettings {
+    /// The offline decoder's settings for `search`.
+    pub(crate) fn offline_decode(&self, search: SearchKind) -> DecodeSettings {
+        DecodeSettings {
+            search,
+            voiced_min: self.voiced_min,
+            bridge_faces: self.bridge_faces,
+            threshold_offset_db: self.threshold_offset_db,
+            soft_temperature: self.soft_temperature,
+            refine: self.refine,
+            ..DecodeSettings::default()
+        }
+    }
+}
+
 /// Why evaluation failed.
 #[derive(Debug, Error)]
 pub enum EvalError {
@@ -247,12 +262,7 @@ pub fn evaluate(
                 .collect::<Vec<_>>(),
         )
     };
-    let search_decode = DecodeSettings {
-        voiced_min: settings.voiced_min,
-        bridge_faces: settings.bridge_faces,
-        threshold_offset_db: settings.threshold_offset_db,
-        ..DecodeSettings::default()
-    };
+    let search_decode = settings.offline_decode(SearchKind::Exact);
     let searched: Vec<(f32, f64)> = match &settings.vtln {
         None => vec![(1.0, 0.0); test.len()],
         Some(search) => (0..test.len())
@@ -286,19 +296,11 @@ pub fn evaluate(
         &[EvalMode::ExactOffline]
     };
     for &mode in offline_modes {
-        let decode = DecodeSettings {
-            search: if mode == EvalMode::PaperOffline {
-                SearchKind::Paper
-            } else {
-                SearchKind::Exact
-            },
-            voiced_min: settings.voiced_min,
-            bridge_faces: settings.bridge_faces,
-            threshold_offset_db: settings.threshold_offset_db,
-            soft_temperature: settings.soft_temperature,
-            refine: settings.refine,
-            ..DecodeSettings::default()
-        };
+        let decode = settings.offline_decode(if mode == EvalMode::PaperOffline {
+            SearchKind::Paper
+        } else {
+            SearchKind::Exact
+        });
         let timed: Vec<(ClipScore, f64)> = (0..test.len())
             .into_par_iter()
             .map(|i| {

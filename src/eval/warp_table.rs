@@ -7,7 +7,7 @@ use super::metrics::score_clip;
 use super::runner::{EvalError, EvalSettings};
 use crate::corpus::Clip;
 use crate::decoding::warp_search::{distortion, likelihood_per_frame};
-use crate::decoding::{synthesize_analysis, DecodeSettings, SynthError, WarpSearch};
+use crate::decoding::{synthesize_analysis, SearchKind, SynthError, WarpSearch};
 use crate::face::FaceShape;
 use crate::model::Model;
 use crate::training::{prepare_clip, TrainSettings};
@@ -41,14 +41,7 @@ pub fn warp_table(
         voiced_min: settings.voiced_min,
         ..TrainSettings::default()
     };
-    let decode = DecodeSettings {
-        voiced_min: settings.voiced_min,
-        bridge_faces: settings.bridge_faces,
-        threshold_offset_db: settings.threshold_offset_db,
-        soft_temperature: settings.soft_temperature,
-        refine: settings.refine,
-        ..DecodeSettings::default()
-    };
+    let decode = settings.offline_decode(SearchKind::Exact);
     let rows: Vec<Vec<WarpRow>> = test
         .par_iter()
         .map(|c| {
