@@ -6,6 +6,7 @@
 //! [`offline`] runs a whole recording.
 
 pub mod fine;
+mod memo;
 pub mod offline;
 pub mod process_path;
 pub mod realtime;

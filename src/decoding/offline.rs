@@ -6,6 +6,7 @@ use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::face::FaceShape;
 use crate::features::{self, Analysis, FeatureError, FeatureFrame, GROUP_DIMS, GROUP_OFFSETS};
 use crate::model::Model;
+use crate::quantise::LaneCodebook;
 use crate::smoothing::{smooth_offline, SmoothingSettings};
 use thiserror::Error;
 
@@ -45,6 +46,35 @@ pub fn encode(model: &Model, frame: &FeatureFrame) -> [u8; 5] {
         *o = model.codebooks[g].encode(&frame[a..a + GROUP_DIMS[g]]);
     }
     out
+}
+
+/// [`encode`] on the model's codebooks laid out for speed ([`LaneCodebook`]): the same symbols.
+#[derive(Clone, Debug)]
+pub struct FrameEncoder {
+    codebooks: Vec<LaneCodebook>,
+}
+
+impl FrameEncoder {
+    /// The encoder of `model`'s codebooks.
+    pub fn new(model: &Model) -> Self {
+        Self {
+            codebooks: model.codebooks.iter().map(LaneCodebook::new).collect(),
+        }
+    }
+
+    /// [`encode`] of `frame`.
+    #[inline]
+    pub fn encode(&self, frame: &FeatureFrame) -> [u8; 5] {
+        let mut out = [0u8; 5];
+        for ((o, codebook), (a, dims)) in out
+            .iter_mut()
+            .zip(&self.codebooks)
+            .zip(GROUP_OFFSETS.into_iter().zip(GROUP_DIMS))
+        {
+            *o = codebook.encode(&frame[a..a + dims]);
+        }
+        out
+    }
 }
 
 /// Voiced flag of every face frame: at least `voiced_min` of its acoustic frames are voiced.

@@ -57,7 +57,16 @@ pub fn window_best(
     obs: &[[u8; 5]],
     len: usize,
 ) -> WindowBest {
-    score_window(model, settings, obs, len, |_, _| {}, |_, _| {})
+    let mut unit_score = |unit| model.units.score(unit, obs);
+    score_window(
+        model,
+        settings,
+        obs,
+        len,
+        &mut unit_score,
+        |_, _| {},
+        |_, _| {},
+    )
 }
 
 /// Every candidate score of one window, kept so that the soft output can reuse them.
@@ -93,6 +102,20 @@ pub fn window_best_scored(
     len: usize,
     scores: &mut WindowScores,
 ) -> WindowBest {
+    let mut unit_score = |unit| model.units.score(unit, obs);
+    window_best_scored_by(model, settings, obs, len, scores, &mut unit_score)
+}
+
+/// [`window_best_scored`] with each unit's score on `obs` from `unit_score` (which must give
+/// `model.units.score(unit, obs)`).
+pub(crate) fn window_best_scored_by(
+    model: &Model,
+    settings: &DecodeSettings,
+    obs: &[[u8; 5]],
+    len: usize,
+    scores: &mut WindowScores,
+    unit_score: &mut impl FnMut(usize) -> f32,
+) -> WindowBest {
     scores
         .states
         .iter_mut()
@@ -103,6 +126,7 @@ pub fn window_best_scored(
         settings,
         obs,
         len,
+        unit_score,
         |n, p| {
             if let Some(slot) = states.get_mut(n) {
                 *slot = p;
@@ -121,6 +145,7 @@ fn score_window(
     settings: &DecodeSettings,
     obs: &[[u8; 5]],
     len: usize,
+    unit_score: &mut impl FnMut(usize) -> f32,
     mut on_state: impl FnMut(usize, f32),
     mut on_start: impl FnMut(usize, f32),
 ) -> WindowBest {
@@ -128,7 +153,7 @@ fn score_window(
     let mut state = (0u16, f32::NEG_INFINITY);
     if len == 1 || settings.state_lines == StateLines::Held {
         for n in 0..model.states.len() {
-            let p = model.units.score(model.state_unit(n), obs);
+            let p = unit_score(model.state_unit(n));
             on_state(n, p);
             if p > state.1 {
                 state = (n as u16, p);
@@ -137,7 +162,7 @@ fn score_window(
     }
     let mut start = (0u16, f32::NEG_INFINITY);
     for s in 0..model.sequences.len() {
-        let p = model.units.score(model.sequence_unit(s, 0, len), obs);
+        let p = unit_score(model.sequence_unit(s, 0, len));
         on_start(s, p);
         if p > start.1 {
             start = (s as u16, p);
@@ -157,6 +182,18 @@ pub fn best_onset_start(
     obs: &[[u8; 5]],
     scores: &mut WindowScores,
 ) -> (u16, u8, f32) {
+    let mut unit_score = |unit| model.units.score(unit, obs);
+    best_onset_start_by(model, obs, scores, &mut unit_score)
+}
+
+/// [`best_onset_start`] with each unit's score on `obs` from `unit_score` (which must give
+/// `model.units.score(unit, obs)`).
+pub(crate) fn best_onset_start_by(
+    model: &Model,
+    obs: &[[u8; 5]],
+    scores: &mut WindowScores,
+    unit_score: &mut impl FnMut(usize) -> f32,
+) -> (u16, u8, f32) {
     debug_assert_eq!(obs.len(), FRAMES_PER_FACE);
     let mut best = (0u16, 0u8, f32::NEG_INFINITY);
     let WindowScores {
@@ -172,7 +209,7 @@ pub fn best_onset_start(
         for (p, slot) in row.iter_mut().enumerate() {
             *slot = match (p, starts.get(s)) {
                 (0, Some(&first)) => first,
-                _ => model.units.score(model.sequence_unit(s, p, 1), obs),
+                _ => unit_score(model.sequence_unit(s, p, 1)),
             };
             if *slot > best.2 {
                 best = (s as u16, p as u8, *slot);
@@ -210,12 +247,21 @@ pub fn soft_shapes_onset(
 /// Score of continuing the previous line's sequence over the next `len` frames, when ProcessPath
 /// considers it (the previous line ended inside a sequence with room for `len` more frames).
 pub fn continuation_score(model: &Model, prev: Prev, obs: &[[u8; 5]], len: usize) -> Option<f32> {
+    continuation_score_by(model, prev, len, &mut |unit| model.units.score(unit, obs))
+}
+
+/// [`continuation_score`] with the unit's score from `unit_score` (which must give
+/// `model.units.score(unit, obs)`).
+pub(crate) fn continuation_score_by(
+    model: &Model,
+    prev: Prev,
+    len: usize,
+    unit_score: &mut impl FnMut(usize) -> f32,
+) -> Option<f32> {
     match prev {
-        Prev::Sequence { seq, end } if end as usize + len <= SEQUENCE_LEN => Some(
-            model
-                .units
-                .score(model.sequence_unit(seq as usize, end as usize, len), obs),
-        ),
+        Prev::Sequence { seq, end } if end as usize + len <= SEQUENCE_LEN => Some(unit_score(
+            model.sequence_unit(seq as usize, end as usize, len),
+        )),
         _ => None,
     }
 }
@@ -333,6 +379,11 @@ pub fn soft_shapes_scored(
     mix.finish();
 }
 
+/// Candidates weighing less than this (relative to the best) are left out of the soft output.
+const NEGLIGIBLE_WEIGHT: f32 = 1e-6;
+/// An exponent whose weight is surely below [`NEGLIGIBLE_WEIGHT`].
+const NEGLIGIBLE_EXPONENT: f32 = -14.0;
+
 /// The running posterior-weighted sum of [`soft_shapes`].
 struct SoftMix<'a> {
     out: &'a mut [FaceShape],
@@ -373,8 +424,14 @@ impl<'a> SoftMix<'a> {
             }
             self.best = score;
         }
-        let w = libm::expf((score - self.best) * self.scale);
-        if w < 1e-6 {
+        let exponent = (score - self.best) * self.scale;
+        // Below this exponent the weight is under `NEGLIGIBLE_WEIGHT` whatever the rounding of
+        // `expf` (e^-14 = 8.3e-7): most candidates end here without an exponential.
+        if exponent < NEGLIGIBLE_EXPONENT {
+            return;
+        }
+        let w = libm::expf(exponent);
+        if w < NEGLIGIBLE_WEIGHT {
             return;
         }
         self.total += w;

@@ -1,10 +1,11 @@
 //! Real-time synthesis: search range 1, one level, one face per 40 ms of input (section 3.5).
 
 use super::fine::{FaceKind, FaceWindow, FineGrid, LiveFace, ProvisionalInputs};
-use super::offline::encode;
+use super::memo::{MemoUse, ScoreMemo};
+use super::offline::FrameEncoder;
 use super::process_path::{
-    best_onset_start, continuation_score, decide_scored, soft_shapes_onset, soft_shapes_scored,
-    window_best_scored, LineChoice, Prev, WindowScores,
+    best_onset_start_by, continuation_score_by, decide_scored, soft_shapes_onset,
+    soft_shapes_scored, window_best_scored_by, LineChoice, Prev, WindowScores,
 };
 use super::{DecodeSettings, FaceFrame, Source, FRAMES_PER_FACE};
 use crate::features::{FeatureError, Normalisation, StreamFrame, StreamingFrontEnd, FEATURE_DIMS};
@@ -121,6 +122,8 @@ impl RealtimeOptions {
 #[derive(Clone, Debug)]
 pub struct RealtimeDecoder {
     settings: DecodeSettings,
+    /// The model's codebooks, laid out for speed.
+    encoder: FrameEncoder,
     prev: Prev,
     window: [[u8; 5]; FRAMES_PER_FACE],
     /// Index of the window's first voiced frame, `FRAMES_PER_FACE` while none is.
@@ -147,6 +150,8 @@ pub struct RealtimeDecoder {
     previews: bool,
     /// The provisional face after a face's third frame is a tentative decision.
     tentative_decisions: bool,
+    /// With tentative decisions: their units' recursions, which the decision reuses.
+    memo: Option<ScoreMemo>,
 }
 
 impl RealtimeDecoder {
@@ -163,6 +168,7 @@ impl RealtimeDecoder {
         let smoothing = options.smoothing;
         Self {
             settings,
+            encoder: FrameEncoder::new(model),
             prev: Prev::Silent,
             window: [[0; 5]; FRAMES_PER_FACE],
             first_voiced: FRAMES_PER_FACE,
@@ -188,6 +194,7 @@ impl RealtimeDecoder {
             }),
             previews: options.fine_grid && options.early_faces,
             tentative_decisions: options.fine_grid && options.tentative_decisions,
+            memo: (options.fine_grid && options.tentative_decisions).then(|| ScoreMemo::new(model)),
         }
     }
 
@@ -220,7 +227,7 @@ impl RealtimeDecoder {
         if frame.preview {
             return None;
         }
-        self.window[self.filled] = encode(model, &frame.features);
+        self.window[self.filled] = self.encoder.encode(&frame.features);
         for (s, v) in self.face_sum.iter_mut().zip(frame.features.iter()) {
             *s += v;
         }
@@ -243,7 +250,7 @@ impl RealtimeDecoder {
         self.last_features = self.face_sum.map(|s| s / FRAMES_PER_FACE as f32);
         self.face_sum = [0.0; FEATURE_DIMS];
         let features = self.last_features;
-        let face = self.decide(model, window, &features);
+        let face = self.decide(model, window, &features, MemoUse::Reuse);
         if let Some(f) = &mut self.fine {
             f.decided(&face, &features);
         }
@@ -251,8 +258,15 @@ impl RealtimeDecoder {
     }
 
     /// The decision on a whole face's window: voicing (with the hangover), the line choice,
-    /// the soft output, smoothing and refinement, advancing the decoder's state.
-    fn decide(&mut self, model: &Model, window: FaceWindow, features: &FaceFeatures) -> FaceFrame {
+    /// the soft output, smoothing and refinement, advancing the decoder's state. `memo` says
+    /// how the scores use the tentative decisions' memo, when there is one.
+    fn decide(
+        &mut self,
+        model: &Model,
+        window: FaceWindow,
+        features: &FaceFeatures,
+        memo: MemoUse,
+    ) -> FaceFrame {
         let FaceWindow {
             symbols: mut obs,
             voiced,
@@ -274,11 +288,27 @@ impl RealtimeDecoder {
                 let sound = obs[first_voiced];
                 obs[..first_voiced].iter_mut().for_each(|o| *o = sound);
             }
-            let best = window_best_scored(model, &self.settings, &obs, 1, &mut self.scores);
-            let continuation = continuation_score(model, self.prev, &obs, 1);
+            if let Some(m) = &mut self.memo {
+                m.begin(memo, &obs);
+            }
+            let memo = &mut self.memo;
+            let mut unit_score = |unit| match memo {
+                Some(m) => m.score(model, unit, &obs),
+                None => model.units.score(unit, &obs),
+            };
+            let best = window_best_scored_by(
+                model,
+                &self.settings,
+                &obs,
+                1,
+                &mut self.scores,
+                &mut unit_score,
+            );
+            let continuation = continuation_score_by(model, self.prev, 1, &mut unit_score);
             let mut choice = decide_scored(self.prev, 1, &best, continuation);
             if onset {
-                let (seq, pos, p) = best_onset_start(model, &obs, &mut self.scores);
+                let (seq, pos, p) =
+                    best_onset_start_by(model, &obs, &mut self.scores, &mut unit_score);
                 if p >= best.state.1 {
                     choice = LineChoice {
                         next: Prev::Sequence { seq, end: pos + 1 },
@@ -359,13 +389,13 @@ impl RealtimeDecoder {
         let smoother = self.smoother.clone();
         let face = match self.refiner.as_ref().map(StreamingRefiner::checkpoint) {
             Some(checkpoint) => {
-                let face = self.decide(model, window, features);
+                let face = self.decide(model, window, features, MemoUse::Record);
                 if let Some(r) = &mut self.refiner {
                     r.rewind(checkpoint);
                 }
                 face
             }
-            None => self.decide(model, window, features),
+            None => self.decide(model, window, features, MemoUse::Record),
         };
         self.prev = prev;
         self.hangover_left = hangover_left;
@@ -389,7 +419,7 @@ impl RealtimeDecoder {
             return None;
         }
         let symbols = if self.tentative_decisions {
-            encode(model, &frame.features)
+            self.encoder.encode(&frame.features)
         } else {
             [0; 5]
         };

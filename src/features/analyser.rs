@@ -171,13 +171,8 @@ impl FrameAnalyser {
         };
         // Bins above the filter bank (above 8 kHz: two thirds of them at 48 kHz) would only
         // add zero-weighted terms to the sums below.
-        self.spectrum.compute_windowed_bins(
-            samples,
-            window,
-            mean,
-            &mut self.power,
-            self.used_bins,
-        );
+        self.spectrum
+            .compute_windowed_bins(samples, window, mean, &mut self.power, self.used_bins);
         let used = self.used_bins;
 
         let energy = dot(&self.power[..used], &self.bank.energy_weights[..used]);

@@ -29,7 +29,9 @@ pub struct RealPowerSpectrum {
     stages: Vec<Stage>,
     /// Ping-pong buffers of the complex FFT (real, imaginary; then the other pair).
     buffers: [Vec<f32>; 4],
-    split_twiddles: Vec<(f32, f32)>,
+    /// `w^k = exp(-2 pi i k / n)`, `k < n/2`, real and imaginary parts.
+    split_re: Vec<f32>,
+    split_im: Vec<f32>,
 }
 
 impl RealPowerSpectrum {
@@ -47,17 +49,13 @@ impl RealPowerSpectrum {
         if span < half {
             stages.push(Stage::new(2, span));
         }
-        let split_twiddles = (0..half)
-            .map(|k| {
-                let angle = -2.0 * core::f64::consts::PI * k as f64 / len as f64;
-                (libm::cos(angle) as f32, libm::sin(angle) as f32)
-            })
-            .collect();
+        let angle = |k: usize| -2.0 * core::f64::consts::PI * k as f64 / len as f64;
         Self {
             len,
             stages,
             buffers: core::array::from_fn(|_| vec![0.0; half]),
-            split_twiddles,
+            split_re: (0..half).map(|k| libm::cos(angle(k)) as f32).collect(),
+            split_im: (0..half).map(|k| libm::sin(angle(k)) as f32).collect(),
         }
     }
 
@@ -73,7 +71,9 @@ impl RealPowerSpectrum {
 
     /// Writes the power spectrum of `frame` (at most `n` samples, zero-padded to `n`) into
     /// `power[..bins]`, `bins <= n/2 + 1` (a filter bank needs only the bins it covers); the
-    /// rest of `power` is left as it was. A bin's value does not depend on `bins`.
+    /// rest of `power` is left as it was. A bin's value does not depend on `bins`. (The
+    /// analyser windows while packing: [`compute_windowed_bins`](Self::compute_windowed_bins).)
+    #[cfg(test)]
     pub fn compute_bins(&mut self, frame: &[f32], power: &mut [f32], bins: usize) {
         let frame = &frame[..frame.len().min(self.len)];
         let pairs = frame.chunks_exact(2);
@@ -158,20 +158,49 @@ impl RealPowerSpectrum {
             power[half] = square(re[0] - im[0]);
         }
         let end = half.min(bins).max(1);
-        let bins = power[..end]
-            .iter_mut()
-            .zip(&self.split_twiddles[..end])
-            .zip(re[..end].iter().zip(&im[..end]));
-        for (k, ((out, &(w_re, w_im)), (&a_re, &a_im))) in bins.enumerate().skip(1) {
-            let (b_re, b_im) = (re[half - k], -im[half - k]);
-            let (even_re, even_im) = ((a_re + b_re) * 0.5, (a_im + b_im) * 0.5);
-            // (a - b) / 2i = (im, -re) / 2 of (a - b).
-            let (odd_re, odd_im) = ((a_im - b_im) * 0.5, (b_re - a_re) * 0.5);
-            let x_re = even_re + (w_re * odd_re - w_im * odd_im);
-            let x_im = even_im + (w_re * odd_im + w_im * odd_re);
-            *out = x_re * x_re + x_im * x_im;
+        // Four bins at a time, then the rest one by one: the same operations on each bin.
+        let mut k = 1;
+        while k + 4 <= end {
+            let mirror =
+                |values: &[f32]| Lanes::new(core::array::from_fn(|l| values[half - k - l]));
+            let x = split_bin(
+                (Lanes::load(&re[k..]), Lanes::load(&im[k..])),
+                (mirror(re), mirror(im)),
+                (
+                    Lanes::load(&self.split_re[k..]),
+                    Lanes::load(&self.split_im[k..]),
+                ),
+                Lanes::splat(0.5),
+            );
+            x.store(&mut power[k..]);
+            k += 4;
+        }
+        for k in k..end {
+            power[k] = split_bin(
+                (re[k], im[k]),
+                (re[half - k], im[half - k]),
+                (self.split_re[k], self.split_im[k]),
+                0.5,
+            );
         }
     }
+}
+
+/// `|X[k]|^2` from the half-length transform's `a = Z[k]` and `m = Z[h-k]` and the twiddle
+/// `w = w^k`: `X[k] = (a + conj m) / 2 + w (a - conj m) / 2i`. `half` is 0.5.
+#[inline(always)]
+fn split_bin<T>(a: (T, T), m: (T, T), w: (T, T), half: T) -> T
+where
+    T: Copy + core::ops::Add<Output = T> + core::ops::Sub<Output = T> + core::ops::Mul<Output = T>,
+{
+    let ((a_re, a_im), (m_re, m_im), (w_re, w_im)) = (a, m, w);
+    // With b = conj m: a + b and a - b; subtracting m_im is adding -m_im, bit for bit.
+    let (even_re, even_im) = ((a_re + m_re) * half, (a_im - m_im) * half);
+    // (a - b) / 2i = (im, -re) / 2 of (a - b).
+    let (odd_re, odd_im) = ((a_im + m_im) * half, (m_re - a_re) * half);
+    let x_re = even_re + (w_re * odd_re - w_im * odd_im);
+    let x_im = even_im + (w_re * odd_im + w_im * odd_re);
+    x_re * x_re + x_im * x_im
 }
 
 impl Stage {
@@ -467,7 +496,13 @@ mod tests {
 
     #[test]
     fn a_short_frame_is_the_zero_padded_frame_and_windowing_is_exact() {
-        for (n, samples) in [(16usize, 5usize), (32, 17), (512, 402), (2048, 1202), (4096, 2402)] {
+        for (n, samples) in [
+            (16usize, 5usize),
+            (32, 17),
+            (512, 402),
+            (2048, 1202),
+            (4096, 2402),
+        ] {
             let frame: Vec<f32> = (0..samples)
                 .map(|i| libm::sinf(i as f32 * 0.21) + 0.3 * libm::cosf(i as f32 * 0.05))
                 .collect();

@@ -97,7 +97,7 @@ impl GroupTable {
 
     /// The tables of unit `unit` (all `-inf` when the index is outside the table).
     #[inline(always)]
-    fn unit_tables(&self, unit: usize) -> ViterbiTables<'_> {
+    pub fn unit_tables(&self, unit: usize) -> ViterbiTables<'_> {
         const NONE: [f32; HMM_STATES] = [f32::NEG_INFINITY; HMM_STATES];
         let t = unit * HMM_STATES;
         let stay = self

@@ -137,12 +137,29 @@ impl Refiner {
 
     /// Coordinates of `shape` along the principal directions, into `out` (`components` long).
     pub fn project(&self, shape: &FaceShape, out: &mut [f32]) {
-        for (o, row) in out.iter_mut().zip(self.basis.chunks_exact(SHAPE_DIMS)) {
-            *o = row
-                .iter()
-                .zip(shape.xy.iter().zip(self.mean_shape.xy.iter()))
-                .map(|(b, (x, m))| b * (x - m))
-                .sum();
+        let mut centred = [0.0f32; SHAPE_DIMS];
+        for ((c, x), m) in centred.iter_mut().zip(&shape.xy).zip(&self.mean_shape.xy) {
+            *c = x - m;
+        }
+        // Four directions at a time: four independent sums, each in the order of `Iterator::sum`
+        // (which starts from -0).
+        for (out, rows) in out.chunks_mut(4).zip(self.basis.chunks(4 * SHAPE_DIMS)) {
+            let mut sums = [-0.0f32; 4];
+            // A missing last direction reads zeros into a sum that is not written.
+            const NONE: [f32; SHAPE_DIMS] = [0.0; SHAPE_DIMS];
+            let rows: [&[f32; SHAPE_DIMS]; 4] = core::array::from_fn(|r| {
+                rows.get(r * SHAPE_DIMS..(r + 1) * SHAPE_DIMS)
+                    .and_then(|row| row.try_into().ok())
+                    .unwrap_or(&NONE)
+            });
+            for (d, &c) in centred.iter().enumerate() {
+                for (sum, row) in sums.iter_mut().zip(rows) {
+                    *sum += row[d] * c;
+                }
+            }
+            for (o, sum) in out.iter_mut().zip(sums) {
+                *o = sum;
+            }
         }
     }
 
@@ -155,16 +172,12 @@ impl Refiner {
         projection: impl Fn(isize) -> &'a [f32],
         out: &mut [f32],
     ) {
-        let c = self.context;
-        let m = self.components();
-        let mut at = 0;
-        for d in -(c.features_past as isize)..=c.features_future as isize {
-            out[at..at + FEATURE_DIMS].copy_from_slice(features(d));
-            at += FEATURE_DIMS;
-        }
-        for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
-            out[at..at + m].copy_from_slice(projection(d));
-            at += m;
+        for block in self.input_blocks() {
+            let x = match block.kind {
+                BlockKind::Features => features(block.offset).as_slice(),
+                BlockKind::Projection => projection(block.offset),
+            };
+            out[block.start..block.start + block.len].copy_from_slice(x);
         }
     }
 
@@ -176,35 +189,107 @@ impl Refiner {
         projection: impl Fn(isize) -> &'a [f32],
         shape: &mut FaceShape,
     ) {
+        let mut acc = self.bias();
+        // Context face by context face, so each one's inputs are fetched once for every output.
+        for block in self.input_blocks() {
+            let x = match block.kind {
+                BlockKind::Features => features(block.offset).as_slice(),
+                BlockKind::Projection => projection(block.offset),
+            };
+            for (a, row) in acc.iter_mut().zip(self.weight_rows()) {
+                *a += dot(&row[block.start..block.start + block.len], x);
+            }
+        }
+        self.add_residual(&acc, shape);
+    }
+
+    /// The blocks of the map's inputs in their order: the features of every context face,
+    /// oldest first, then the projections of every decoded context face.
+    pub fn input_blocks(&self) -> impl Iterator<Item = InputBlock> {
         let c = self.context;
         let m = self.components();
-        let row_len = self.inputs() + 1;
+        let features = (-(c.features_past as isize)..=c.features_future as isize)
+            .map(|offset| (BlockKind::Features, offset, FEATURE_DIMS));
+        let projections = (-(c.decoded_past as isize)..=c.decoded_future as isize)
+            .map(move |offset| (BlockKind::Projection, offset, m));
+        features
+            .chain(projections)
+            .scan(0, |start, (kind, offset, len)| {
+                let block = InputBlock {
+                    kind,
+                    offset,
+                    start: *start,
+                    len,
+                };
+                *start += len;
+                Some(block)
+            })
+    }
+
+    /// What `block`, whose inputs are `x`, adds to each component of the correction, into
+    /// `terms` (`components` long): [`correct`](Self::correct) adds exactly these.
+    pub fn block_terms(&self, block: InputBlock, x: &[f32], terms: &mut [f32]) {
+        for (t, row) in terms.iter_mut().zip(self.weight_rows()) {
+            *t = dot(&row[block.start..block.start + block.len], x);
+        }
+    }
+
+    /// [`correct`](Self::correct) from every block's [`block_terms`](Self::block_terms), block
+    /// after block in the order of [`input_blocks`](Self::input_blocks): the same bits.
+    pub fn correct_from_terms(&self, terms: &[f32], shape: &mut FaceShape) {
+        let mut acc = self.bias();
+        for block_terms in terms.chunks_exact(self.components()) {
+            for (a, t) in acc.iter_mut().zip(block_terms) {
+                *a += t;
+            }
+        }
+        self.add_residual(&acc, shape);
+    }
+
+    /// One row of weights per component, the bias last.
+    fn weight_rows(&self) -> core::slice::ChunksExact<'_, f32> {
+        self.weights.chunks_exact(self.inputs() + 1)
+    }
+
+    /// Each component's bias, where its correction starts.
+    fn bias(&self) -> [f32; SHAPE_DIMS] {
         let mut acc = [0.0f32; SHAPE_DIMS];
-        for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
-            *a = row[row_len - 1];
+        for (a, row) in acc.iter_mut().zip(self.weight_rows()) {
+            *a = row[row.len() - 1];
         }
-        // Context face by context face, so each one's inputs are fetched once for every output.
-        let mut at = 0;
-        for d in -(c.features_past as isize)..=c.features_future as isize {
-            let x = features(d);
-            for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
-                *a += dot(&row[at..at + FEATURE_DIMS], x);
-            }
-            at += FEATURE_DIMS;
-        }
-        for d in -(c.decoded_past as isize)..=c.decoded_future as isize {
-            let x = projection(d);
-            for (a, row) in acc.iter_mut().zip(self.weights.chunks_exact(row_len)) {
-                *a += dot(&row[at..at + m], x);
-            }
-            at += m;
-        }
+        acc
+    }
+
+    /// Adds the residual whose principal coordinates are `acc` to `shape`.
+    fn add_residual(&self, acc: &[f32; SHAPE_DIMS], shape: &mut FaceShape) {
         for (v, direction) in acc.iter().zip(self.basis.chunks_exact(SHAPE_DIMS)) {
             for (x, b) in shape.xy.iter_mut().zip(direction) {
                 *x += v * b;
             }
         }
     }
+}
+
+/// What a block of a refiner's inputs holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlockKind {
+    /// The mean features of a context face.
+    Features,
+    /// The principal coordinates of a decoded context face.
+    Projection,
+}
+
+/// One context face's inputs of a [`Refiner`]: `len` inputs from `start`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InputBlock {
+    /// Features or projection.
+    pub kind: BlockKind,
+    /// The context face, in faces from the current one (negative = before).
+    pub offset: isize,
+    /// First input of the block.
+    pub start: usize,
+    /// Inputs in the block.
+    pub len: usize,
 }
 
 /// Mean features of face frame `j` (acoustic frames `4j..4j+3`); frames past the end repeat the

@@ -1,6 +1,6 @@
 //! The causal refiner of the real-time decoder: ring buffers of the last faces, allocated once.
 
-use super::{FaceFeatures, Refiner};
+use super::{BlockKind, FaceFeatures, Refiner};
 use crate::face::Source;
 use crate::face::{FaceShape, SHAPE_DIMS};
 use crate::features::FEATURE_DIMS;
@@ -24,6 +24,11 @@ pub struct StreamingRefiner {
     pushed: usize,
     /// Whether a face since the last reset was not silence.
     heard_voice: bool,
+    /// Every input block's terms of the last correction ([`Refiner::block_terms`]).
+    terms: Vec<f32>,
+    /// The face (number since the reset) whose past context `terms` hold: pushing it again
+    /// after a [`rewind`](Self::rewind) recomputes only the current face's terms.
+    terms_face: Option<usize>,
 }
 
 impl StreamingRefiner {
@@ -35,12 +40,15 @@ impl StreamingRefiner {
         let f = refiner.context.features_past as usize + 1;
         let p = refiner.context.decoded_past as usize + 1;
         let m = refiner.components();
+        let blocks = refiner.input_blocks().count();
         Some(Self {
             features: vec![[0.0; FEATURE_DIMS]; f],
             projections: vec![0.0; p * m],
             refiner,
             pushed: 0,
             heard_voice: false,
+            terms: vec![0.0; blocks * m],
+            terms_face: None,
         })
     }
 
@@ -48,6 +56,7 @@ impl StreamingRefiner {
     pub fn reset(&mut self) {
         self.pushed = 0;
         self.heard_voice = false;
+        self.terms_face = None;
     }
 
     /// The state the next [`push`](Self::push) would change. Allocates nothing.
@@ -66,6 +75,7 @@ impl StreamingRefiner {
     }
 
     /// Undoes the pushes since `checkpoint` was taken (one at most: a push overwrites one slot).
+    /// The context before the face is untouched, so pushing the face again reuses its terms.
     pub fn rewind(&mut self, checkpoint: RefinerCheckpoint) {
         let m = self.refiner.components();
         let slot = checkpoint.pushed;
@@ -96,19 +106,33 @@ impl StreamingRefiner {
         }
         // Before the context has filled, the oldest face stands in for the missing ones, as
         // the offline refiner clamps at the start of a track.
-        let back = |d: isize, len: usize| -> usize {
-            let age = (-d) as usize;
-            let age = age.min(slot);
-            (slot - age) % len
-        };
-        let (features, projections, refiner) = (&self.features, &self.projections, &self.refiner);
-        refiner.correct(
-            |d| &features[back(d, f_len)],
-            |d| {
-                let k = back(d, p_len);
-                &projections[k * m..(k + 1) * m]
-            },
-            shape,
-        );
+        let age = |d: isize| ((-d) as usize).min(slot);
+        let back = |d: isize, len: usize| -> usize { (slot - age(d)) % len };
+        // A face pushed again (a tentative decision, then the decision) has the same past
+        // context: only the blocks that read the current face change (all of them for the
+        // first face, whose missing context is itself).
+        let reuse_past = self.terms_face == Some(slot);
+        self.terms_face = Some(slot);
+        let Self {
+            features,
+            projections,
+            refiner,
+            terms,
+            ..
+        } = self;
+        for (block, terms) in refiner.input_blocks().zip(terms.chunks_exact_mut(m)) {
+            if reuse_past && age(block.offset) > 0 {
+                continue;
+            }
+            let x = match block.kind {
+                BlockKind::Features => features[back(block.offset, f_len)].as_slice(),
+                BlockKind::Projection => {
+                    let k = back(block.offset, p_len);
+                    &projections[k * m..(k + 1) * m]
+                }
+            };
+            refiner.block_terms(block, x, terms);
+        }
+        refiner.correct_from_terms(terms, shape);
     }
 }
