@@ -65,6 +65,11 @@ pub struct TrainArgs {
     /// Seed of the augmentation (with --augment or the settings file's `augment`).
     #[arg(long)]
     augment_seed: Option<u64>,
+    /// With augmentation: the parts of the model fitted on the original clips only, a
+    /// comma-separated list of codebooks, offline (the offline refiner), live (the real-time
+    /// refiner, the provisional faces and the stream priors), or `none` (default: live).
+    #[arg(long, value_delimiter = ',')]
+    fit_on_originals: Option<Vec<String>>,
     /// Front end: divide the features by their per-stream standard deviations as well as
     /// subtracting their means (cepstral mean and variance normalisation; model format 4).
     #[arg(long)]
@@ -226,6 +231,18 @@ fn settings_from(args: &TrainArgs) -> Result<TrainSettings, CliError> {
             "--augment-copies and --augment-seed need --augment or a settings file with `augment`"
                 .into(),
         )),
+    }
+    if let Some(names) = &args.fit_on_originals {
+        let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
+        let a = s.augment.take().ok_or_else(|| {
+            CliError::Usage(
+                "--fit-on-originals needs --augment or a settings file with `augment`".into(),
+            )
+        })?;
+        s.augment = Some(
+            a.fit_on_originals(&names)
+                .map_err(|e| CliError::Usage(format!("--fit-on-originals: {e}")))?,
+        );
     }
     if args.normalise_variance {
         s.frontend.normalise_variance = true;

@@ -7,6 +7,7 @@
 use super::units::transpose_emissions;
 use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
 use crate::face::FaceShape;
+use crate::hmm::HMM_STATES;
 use crate::features::{FrontEndConfig, MeanScope, SilenceConfig, StreamPriors, RAW_DIMS};
 use crate::quantise::Codebook;
 use crate::refine::{ProvisionalFaces, Refiners};
@@ -16,7 +17,7 @@ use thiserror::Error;
 /// File signature.
 pub const MAGIC: [u8; 4] = *b"LSM\x1a";
 /// Format version written by this build; files with a higher version are refused.
-pub const FORMAT_VERSION: u16 = 4;
+pub const FORMAT_VERSION: u16 = 5;
 const HEADER_LEN: usize = 4 + 2 + 4;
 const CRC_LEN: usize = 4;
 
@@ -72,19 +73,82 @@ pub enum StoredEmissions {
     },
 }
 
-/// One group's tables as stored.
+/// One group's tables as stored (version 5): log P(move on) is not stored, it is
+/// `ln(1 - P(stay))` ([`log_move_from_stay`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StoredGroup {
+    symbols: u16,
+    log_stay: Vec<f32>,
+    emissions: StoredEmissions,
+}
+
+/// One group's tables as versions 1-4 store them: with log P(move on) as well.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct StoredGroupV4 {
     symbols: u16,
     log_stay: Vec<f32>,
     log_move: Vec<f32>,
     emissions: StoredEmissions,
 }
 
-/// The serialised form of a [`Model`]; versions 1-3 read it with their own front end and
-/// priors (`F`, `P`).
+/// A stored group as the decoder's tables.
+trait IntoTable {
+    fn into_table(self) -> GroupTable;
+}
+
+impl IntoTable for StoredGroup {
+    fn into_table(self) -> GroupTable {
+        GroupTable {
+            symbols: self.symbols as usize,
+            log_move: log_move_from_stay(&self.log_stay),
+            log_stay: self.log_stay,
+            log_emit: transpose_emissions(
+                &dequantise(&self.emissions),
+                self.symbols as usize,
+                true,
+            ),
+        }
+    }
+}
+
+impl IntoTable for StoredGroupV4 {
+    fn into_table(self) -> GroupTable {
+        GroupTable {
+            symbols: self.symbols as usize,
+            log_stay: self.log_stay,
+            log_move: self.log_move,
+            log_emit: transpose_emissions(
+                &dequantise(&self.emissions),
+                self.symbols as usize,
+                true,
+            ),
+        }
+    }
+}
+
+/// `[unit][state]` log P(move on) from log P(stay) of a left-right HMM: the two probabilities
+/// of a state sum to 1, and the last state has no next one (`-inf`). Training builds its tables
+/// with this too, so a model reads back exactly as it was trained. `libm` keeps it the same
+/// natively and in wasm.
+pub fn log_move_from_stay(log_stay: &[f32]) -> Vec<f32> {
+    log_stay
+        .iter()
+        .enumerate()
+        .map(|(i, &stay)| {
+            if i % HMM_STATES == HMM_STATES - 1 {
+                f32::NEG_INFINITY
+            } else {
+                // ln(1 - e^stay), accurate for P(stay) near 0 and near 1.
+                libm::log(-libm::expm1(f64::from(stay).min(0.0))) as f32
+            }
+        })
+        .collect()
+}
+
+/// The serialised form of a [`Model`]; versions 1-4 read it with their own front end, priors
+/// and group tables (`F`, `P`, `G`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StoredModel<F = FrontEndConfig, P = StreamPriors> {
+pub struct StoredModel<F = FrontEndConfig, P = StreamPriors, G = StoredGroup> {
     frontend: F,
     codebooks: Vec<Codebook>,
     states: Vec<FaceShape>,
@@ -92,7 +156,7 @@ pub struct StoredModel<F = FrontEndConfig, P = StreamPriors> {
     silence_shape: FaceShape,
     layout: FaceLayout,
     must_end_in_last: bool,
-    groups: Vec<StoredGroup>,
+    groups: Vec<G>,
     provenance: Provenance,
     /// Added in version 2.
     refiners: Refiners,
@@ -160,8 +224,8 @@ impl From<PriorsV3> for StreamPriors {
     }
 }
 
-impl From<StoredModel<FrontEndV3, PriorsV3>> for StoredModel {
-    fn from(v: StoredModel<FrontEndV3, PriorsV3>) -> Self {
+impl<G> From<StoredModel<FrontEndV3, PriorsV3, G>> for StoredModel<FrontEndConfig, StreamPriors, G> {
+    fn from(v: StoredModel<FrontEndV3, PriorsV3, G>) -> Self {
         StoredModel {
             frontend: v.frontend.into(),
             codebooks: v.codebooks,
@@ -228,7 +292,6 @@ pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, Mode
             .map(|g| StoredGroup {
                 symbols: g.symbols as u16,
                 log_stay: g.log_stay.clone(),
-                log_move: g.log_move.clone(),
                 emissions: {
                     let state_major = transpose_emissions(&g.log_emit, g.symbols, false);
                     if quantise_emissions {
@@ -298,23 +361,39 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
     // Up to version 3 each version's payload is the next one's without its last fields, and
     // postcard writes an absent `Option` as one zero byte: version 1 lacks the refiners (two
     // `None`s), version 2 the priors and the provisional faces (two more). Version 4 added a
-    // field to the front end and one to the priors.
+    // field to the front end and one to the priors; version 5 no longer stores log P(move on).
     let missing = match version {
         0 | 1 => 4,
         2 => 2,
         _ => 0,
     };
     let decode_error = |e: postcard::Error| ModelError::Decode(e.to_string());
-    let stored: StoredModel = if version >= 4 {
-        postcard::from_bytes(payload).map_err(decode_error)?
-    } else {
-        let mut upgraded = payload.to_vec();
-        upgraded.resize(payload.len() + missing, 0);
-        postcard::from_bytes::<StoredModel<FrontEndV3, PriorsV3>>(&upgraded)
-            .map_err(decode_error)?
-            .into()
+    let model = match version {
+        5.. => into_model(postcard::from_bytes::<StoredModel>(payload).map_err(decode_error)?),
+        4 => into_model(
+            postcard::from_bytes::<StoredModel<FrontEndConfig, StreamPriors, StoredGroupV4>>(
+                payload,
+            )
+            .map_err(decode_error)?,
+        ),
+        _ => {
+            let mut upgraded = payload.to_vec();
+            upgraded.resize(payload.len() + missing, 0);
+            into_model(
+                postcard::from_bytes::<StoredModel<FrontEndV3, PriorsV3, StoredGroupV4>>(
+                    &upgraded,
+                )
+                .map_err(decode_error)?
+                .into(),
+            )
+        }
     };
-    let model = Model {
+    model.validate()?;
+    Ok(model)
+}
+
+fn into_model<G: IntoTable>(stored: StoredModel<FrontEndConfig, StreamPriors, G>) -> Model {
+    Model {
         frontend: stored.frontend,
         codebooks: stored.codebooks,
         states: stored.states,
@@ -322,27 +401,12 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
         silence_shape: stored.silence_shape,
         layout: stored.layout,
         units: UnitTables {
-            groups: stored
-                .groups
-                .iter()
-                .map(|g| GroupTable {
-                    symbols: g.symbols as usize,
-                    log_stay: g.log_stay.clone(),
-                    log_move: g.log_move.clone(),
-                    log_emit: transpose_emissions(
-                        &dequantise(&g.emissions),
-                        g.symbols as usize,
-                        true,
-                    ),
-                })
-                .collect(),
+            groups: stored.groups.into_iter().map(G::into_table).collect(),
             must_end_in_last: stored.must_end_in_last,
         },
         provenance: stored.provenance,
         refiners: stored.refiners,
         priors: stored.priors,
         provisional: stored.provisional,
-    };
-    model.validate()?;
-    Ok(model)
+    }
 }

@@ -84,7 +84,42 @@ pub struct AugmentSettings {
     pub babble_share: f64,
     /// Level change in dB.
     pub level_db: Chance,
+    /// Which clips fit the codebooks: the augmented copies move the 16 centroids per group
+    /// towards noisy and warped frames, away from the clean speech they must tell apart.
+    pub codebooks_from: FitClips,
+    /// Which clips fit the offline refiner (after the HMMs, on the model's own decodings).
+    pub offline_refiner_from: FitClips,
+    /// Which clips fit what only the live path uses: the real-time refiner (with its
+    /// pre-voice residual), the provisional-face maps and the stream priors. A live fit
+    /// calibrates each clip on another one, which for an augmented copy is a copy with another
+    /// recipe: a mismatch the live path never meets.
+    pub live_from: FitClips,
 }
+
+/// Which training clips fit a part of the model that is estimated after augmentation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FitClips {
+    /// The originals and their augmented copies.
+    #[default]
+    All,
+    /// The original clips only.
+    Originals,
+}
+
+impl FitClips {
+    /// How many of the leading `total` training clips (the originals first, `originals` of
+    /// them, then the copies) this choice keeps.
+    pub fn count(self, originals: usize, total: usize) -> usize {
+        match self {
+            Self::All => total,
+            Self::Originals => originals.min(total),
+        }
+    }
+}
+
+/// Parts of the model named by `lipsync train --fit-on-originals`.
+pub const FIT_PARTS: [&str; 3] = ["codebooks", "offline", "live"];
 
 impl Default for AugmentSettings {
     fn default() -> Self {
@@ -102,6 +137,9 @@ impl Default for AugmentSettings {
             noise_snr_db: Chance::new(0.6, 10.0, 30.0),
             babble_share: 0.5,
             level_db: Chance::new(0.7, -15.0, 6.0),
+            codebooks_from: FitClips::All,
+            offline_refiner_from: FitClips::All,
+            live_from: FitClips::Originals,
         }
     }
 }
@@ -141,6 +179,31 @@ impl AugmentSettings {
         keep("highcut", &mut self.high_cut_hz);
         keep("noise", &mut self.noise_snr_db);
         keep("level", &mut self.level_db);
+        Ok(self)
+    }
+
+    /// These settings with the parts named in `names` (of [`FIT_PARTS`], or `none`) fitted on
+    /// the original clips and the others on every clip.
+    pub fn fit_on_originals(mut self, names: &[&str]) -> Result<Self, String> {
+        if let Some(bad) = names
+            .iter()
+            .find(|n| **n != "none" && !FIT_PARTS.contains(n))
+        {
+            return Err(format!(
+                "unknown model part '{bad}' (known: none, {})",
+                FIT_PARTS.join(", ")
+            ));
+        }
+        let pick = |name: &str| {
+            if names.contains(&name) {
+                FitClips::Originals
+            } else {
+                FitClips::All
+            }
+        };
+        self.codebooks_from = pick("codebooks");
+        self.offline_refiner_from = pick("offline");
+        self.live_from = pick("live");
         Ok(self)
     }
 

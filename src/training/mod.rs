@@ -24,7 +24,7 @@ pub mod sequences;
 mod settings;
 mod tables;
 
-pub use augment::AugmentSettings;
+pub use augment::{AugmentSettings, FitClips};
 pub use face_map::{FaceMap, FaceScale};
 pub use mix::MixPart;
 pub use prepare::{prepare_clip, PreparedClip};
@@ -158,10 +158,20 @@ pub fn train_mix(
         )));
     }
 
+    // The parts fitted after augmentation may learn from the originals only (the copies
+    // follow them in `prepared` and `clips`).
+    let fit_count = |pick: fn(&AugmentSettings) -> FitClips| match &settings.augment {
+        Some(a) => pick(a).count(original_clips, prepared.len()),
+        None => prepared.len(),
+    };
+    let codebook_clips = fit_count(|a| a.codebooks_from);
+    let offline_clips = fit_count(|a| a.offline_refiner_from);
+    let live_clips = fit_count(|a| a.live_from);
+
     progress.stage("codebooks", GROUP_DIMS.len() as u64);
     let codebooks: Vec<Codebook> = (0..GROUP_DIMS.len())
         .map(|g| {
-            let cb = train_codebook(&prepared, g, settings);
+            let cb = train_codebook(&prepared[..codebook_clips], g, settings);
             progress.advance(1);
             cb
         })
@@ -266,7 +276,7 @@ pub fn train_mix(
         provisional: None,
     };
     model.priors = crate::features::StreamPriors::from_clips(
-        prepared
+        prepared[..live_clips]
             .iter()
             .filter(|p| p.any_voiced)
             .map(|p| (p.means, p.threshold, p.spread)),
@@ -276,10 +286,21 @@ pub fn train_mix(
         .map_err(|e| TrainError::Settings(e.to_string()))?;
     if let Some(refine) = &settings.refine {
         progress.stage("refiners", 2);
-        model.refiners = refiner::fit_refiners(&model, clips, &prepared, refine, progress);
+        model.refiners = refiner::fit_refiners(
+            &model,
+            (&clips[..offline_clips], &prepared[..offline_clips]),
+            (&clips[..live_clips], &prepared[..live_clips]),
+            refine,
+            progress,
+        );
         progress.finish_stage();
         progress.stage("provisional faces", 1);
-        model.provisional = provisional::fit_provisional(&model, clips, &prepared, refine.lambda);
+        model.provisional = provisional::fit_provisional(
+            &model,
+            &clips[..live_clips],
+            &prepared[..live_clips],
+            refine.lambda,
+        );
         progress.advance(1);
         progress.finish_stage();
         model

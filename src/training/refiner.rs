@@ -65,26 +65,29 @@ struct Decoded<'a> {
     sources: Vec<Source>,
 }
 
-/// Fits both refiners of `model` (which has none yet) on the training `clips`.
+/// Fits both refiners of `model` (which has none yet): the offline one on the training clips
+/// `offline`, the real-time one on `live` (each the clips and their prepared data, in step).
 pub fn fit_refiners(
     model: &Model,
-    clips: &[Clip],
-    prepared: &[PreparedClip],
+    offline: (&[Clip], &[PreparedClip]),
+    live: (&[Clip], &[PreparedClip]),
     settings: &RefineSettings,
     progress: &dyn super::Progress,
 ) -> Refiners {
+    // The copies' faces are the originals' (retimed): either set gives nearly the same basis.
     let (mean_shape, basis) = principal_directions(
-        prepared,
+        offline.1,
         settings.components.max(settings.realtime_components),
     );
     let decode = DecodeSettings::recommended();
     let smoothing = SmoothingSettings::default();
-    let decoded = |offline: bool| -> Vec<Decoded> {
+    let decoded = |offline_fit: bool| -> Vec<Decoded> {
+        let (clips, prepared) = if offline_fit { offline } else { live };
         (0..clips.len())
             .into_par_iter()
             .filter_map(|i| {
                 let (c, p) = (&clips[i], &prepared[i]);
-                let (frames, features) = if offline {
+                let (frames, features) = if offline_fit {
                     let frames = synthesize(
                         model,
                         &c.audio.samples,

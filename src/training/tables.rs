@@ -2,6 +2,7 @@
 
 use super::PreparedClip;
 use crate::hmm::{DiscreteHmm, LogHmm, HMM_STATES};
+use crate::model::format::log_move_from_stay;
 use crate::model::{GroupTable, UnitTables};
 use crate::quantise::Codebook;
 
@@ -43,15 +44,17 @@ pub fn build(
             let mut t = GroupTable {
                 symbols,
                 log_stay: Vec::with_capacity(all.len() * HMM_STATES),
-                log_move: Vec::with_capacity(all.len() * HMM_STATES),
+                log_move: Vec::new(),
                 log_emit: Vec::with_capacity(all.len() * HMM_STATES * symbols),
             };
             for unit in &all {
                 let log = LogHmm::from_model(&unit[g]);
                 t.log_stay.extend_from_slice(&log.log_stay);
-                t.log_move.extend_from_slice(&log.log_move);
                 t.log_emit.extend_from_slice(&log.log_emit);
             }
+            // As the model file rebuilds it (it stores log P(stay) only), so a trained model
+            // and the same model read back decode alike.
+            t.log_move = log_move_from_stay(&t.log_stay);
             t
         })
         .collect();

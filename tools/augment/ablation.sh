@@ -10,7 +10,8 @@ set -euo pipefail
 corpus=$1 out=$2
 shift 2
 here=$(cd "$(dirname "$0")/../.." && pwd)
-bin=$here/target/release/lipsync
+# LIPSYNC_BIN: a copy of the binary, so a rebuild does not change a queue midway.
+bin=${LIPSYNC_BIN:-$here/target/release/lipsync}
 mkdir -p "$out"
 export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 for spec in "$@"; do
@@ -27,7 +28,9 @@ for spec in "$@"; do
     echo "== train $name: $flags"
     start=$(date +%s)
     # shellcheck disable=SC2086
-    nice -n 10 "$bin" train --corpus "$corpus" --out "$model.part" $flags 2> "$out/$name.train.log" | tail -1
+    # The CPU time too (user and system seconds), the machine being shared.
+    /usr/bin/time -o "$out/$name.cpu" -f "%U s user, %S s system, %e s wall" \
+      nice -n 10 "$bin" train --corpus "$corpus" --out "$model.part" $flags 2> "$out/$name.train.log" | tail -1
     mv "$model.part" "$model"
     echo "$name: trained in $(( $(date +%s) - start )) s" | tee "$out/$name.time"
   fi
