@@ -13,7 +13,7 @@ use lipsync_hmm::model::{from_bytes, to_bytes, Model, ModelError, FORMAT_VERSION
 use lipsync_hmm::refine::{refine_shapes, RefineContext};
 use lipsync_hmm::smoothing::SmoothingSettings;
 use lipsync_hmm::training::{
-    train, AugmentSettings, RefineSettings, SilentProgress, TrainSettings,
+    train, AugmentSettings, FitClips, RefineSettings, SilentProgress, TrainSettings,
 };
 use std::f32::consts::PI;
 use std::fmt::Write as _;
@@ -266,6 +266,38 @@ fn augmented_training_is_reproducible_from_its_seed_and_recorded_in_the_model() 
         "{}",
         loaded.provenance.corpus
     );
+}
+
+#[test]
+fn the_parts_fitted_on_the_originals_ignore_the_augmented_copies() {
+    let f = fixture();
+    let corpus = open_corpus(&f.dir).unwrap();
+    let clips = load_all(&corpus, Some(Split::Train), |_, _| {}).unwrap();
+    let augmented = |a: AugmentSettings| TrainSettings {
+        augment: Some(AugmentSettings { copies: 1, ..a }),
+        ..settings()
+    };
+    // By default the stream priors (like the real-time fits) come from the originals: the
+    // same as without augmentation; the codebooks learn from the copies too.
+    let (live, _) = train(
+        &clips,
+        "synthetic",
+        &augmented(AugmentSettings::default()),
+        &SilentProgress,
+    )
+    .unwrap();
+    assert_eq!(live.priors, f.model.priors);
+    assert_ne!(live.codebooks, f.model.codebooks);
+    let swapped = AugmentSettings::default()
+        .fit_on_originals(&["codebooks"])
+        .unwrap();
+    assert_eq!(swapped.live_from, FitClips::All);
+    let (codebooks, _) = train(&clips, "synthetic", &augmented(swapped), &SilentProgress).unwrap();
+    assert_eq!(codebooks.codebooks, f.model.codebooks);
+    assert_ne!(codebooks.priors, f.model.priors);
+    assert!(AugmentSettings::default()
+        .fit_on_originals(&["priors"])
+        .is_err());
 }
 
 #[test]
@@ -522,44 +554,14 @@ fn the_streaming_refiner_equals_the_refiner_over_the_whole_track() {
 }
 
 #[test]
-fn version_1_to_3_model_files_still_load() {
+fn the_current_version_keeps_the_priors_and_the_default_model_is_current() {
+    // Older versions (1-4) are read by `model::format`'s own tests, which can write them.
     let f = fixture();
     assert_eq!(f.model.refiners, Default::default());
     assert!(
         f.model.priors.is_some(),
         "training computes the stream priors"
     );
-    // Older files lack the newest fields: version 3 the front end's variance switch (one byte,
-    // found as the only one that changes when it is switched on), version 2 also the priors and
-    // the provisional faces (two `None`s, two zero bytes at the end), version 1 the refiners as
-    // well (two more).
-    let mut old = f.model.clone();
-    old.priors = None;
-    old.provisional = None;
-    let b = to_bytes(&old, true).unwrap();
-    let mut switched = old.clone();
-    switched.frontend.normalise_variance = true;
-    let on = to_bytes(&switched, true).unwrap();
-    let differing: Vec<usize> = (10..b.len() - 4).filter(|&i| b[i] != on[i]).collect();
-    assert_eq!(differing.len(), 1, "one byte holds the switch");
-    let len = u32::from_le_bytes([b[6], b[7], b[8], b[9]]) as usize;
-    assert_eq!(&b[10 + len - 4..10 + len], &[0, 0, 0, 0]);
-    let mut v3_payload = b[10..10 + len].to_vec();
-    v3_payload.remove(differing[0] - 10);
-    for (version, missing) in [(1u16, 4), (2, 2), (3, 0)] {
-        let payload = &v3_payload[..v3_payload.len() - missing];
-        let mut file = Vec::new();
-        file.extend_from_slice(&b[..4]);
-        file.extend_from_slice(&version.to_le_bytes());
-        file.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-        file.extend_from_slice(payload);
-        file.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
-        assert_eq!(
-            from_bytes(&file).unwrap(),
-            from_bytes(&b).unwrap(),
-            "version {version}"
-        );
-    }
     // The current version keeps the priors, with their variances.
     assert_eq!(from_bytes(&f.bytes).unwrap().priors, f.model.priors);
     // The committed default model is written by this version, with mean normalisation only

@@ -67,7 +67,8 @@ fn inspect(path: &Path) -> Result<(), CliError> {
         "model        {} ({} bytes, format version {})",
         path.display(),
         bytes.len(),
-        crate::model::FORMAT_VERSION
+        // The file's own version (from_bytes has checked the header), not this build's.
+        u16::from_le_bytes([bytes[4], bytes[5]])
     );
     println!("corpus       {}", model.provenance.corpus);
     println!(

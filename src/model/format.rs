@@ -73,12 +73,31 @@ pub enum StoredEmissions {
     },
 }
 
+/// Log self-transition probabilities of one group (version 5), stored either exactly or as
+/// 16-bit levels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StoredStay {
+    /// Exact f32 values.
+    Exact(Vec<f32>),
+    /// `value = level / 65534 * lowest` for levels up to 65534 (`lowest` the most negative
+    /// finite value); [`STAY_NEVER`] is `-inf` (a state that always moves on).
+    Levels {
+        /// The most negative finite log-probability (level 65534).
+        lowest: f32,
+        /// One level per `[unit][state]`.
+        levels: Vec<u16>,
+    },
+}
+
+/// The level of a log self-transition of `-inf`.
+pub const STAY_NEVER: u16 = u16::MAX;
+
 /// One group's tables as stored (version 5): log P(move on) is not stored, it is
 /// `ln(1 - P(stay))` ([`log_move_from_stay`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StoredGroup {
     symbols: u16,
-    log_stay: Vec<f32>,
+    log_stay: StoredStay,
     emissions: StoredEmissions,
 }
 
@@ -98,10 +117,11 @@ trait IntoTable {
 
 impl IntoTable for StoredGroup {
     fn into_table(self) -> GroupTable {
+        let log_stay = dequantise_stay(&self.log_stay);
         GroupTable {
             symbols: self.symbols as usize,
-            log_move: log_move_from_stay(&self.log_stay),
-            log_stay: self.log_stay,
+            log_move: log_move_from_stay(&log_stay),
+            log_stay,
             log_emit: transpose_emissions(
                 &dequantise(&self.emissions),
                 self.symbols as usize,
@@ -265,6 +285,42 @@ fn quantise(values: &[f32]) -> StoredEmissions {
     StoredEmissions::Levels { lowest, levels }
 }
 
+/// Log self-transitions as 16-bit levels: one level is at most 1/65534 of the lowest finite
+/// value (about 2e-4 nats on GRID, whose lowest is about -11).
+fn quantise_stay(values: &[f32]) -> StoredStay {
+    let lowest = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f32, f32::min);
+    let levels = values
+        .iter()
+        .map(|&v| {
+            if v == f32::NEG_INFINITY {
+                STAY_NEVER
+            } else if lowest < 0.0 && v.is_finite() {
+                (v / lowest * 65534.0).round().clamp(0.0, 65534.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    StoredStay::Levels { lowest, levels }
+}
+
+fn dequantise_stay(stored: &StoredStay) -> Vec<f32> {
+    match stored {
+        StoredStay::Exact(v) => v.clone(),
+        StoredStay::Levels { lowest, levels } => levels
+            .iter()
+            .map(|&q| match q {
+                STAY_NEVER => f32::NEG_INFINITY,
+                q => q as f32 / 65534.0 * lowest,
+            })
+            .collect(),
+    }
+}
+
 fn dequantise(stored: &StoredEmissions) -> Vec<f32> {
     match stored {
         StoredEmissions::Exact(v) => v.clone(),
@@ -274,7 +330,8 @@ fn dequantise(stored: &StoredEmissions) -> Vec<f32> {
     }
 }
 
-/// Serialises a model. With `quantise_emissions`, emission tables are stored as 8-bit levels.
+/// Serialises a model. With `quantise_emissions`, emission tables are stored as 8-bit levels
+/// and log self-transitions as 16-bit levels.
 pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, ModelError> {
     model.validate()?;
     let stored = StoredModel {
@@ -291,7 +348,11 @@ pub fn to_bytes(model: &Model, quantise_emissions: bool) -> Result<Vec<u8>, Mode
             .iter()
             .map(|g| StoredGroup {
                 symbols: g.symbols as u16,
-                log_stay: g.log_stay.clone(),
+                log_stay: if quantise_emissions {
+                    quantise_stay(&g.log_stay)
+                } else {
+                    StoredStay::Exact(g.log_stay.clone())
+                },
                 emissions: {
                     let state_major = transpose_emissions(&g.log_emit, g.symbols, false);
                     if quantise_emissions {
@@ -408,5 +469,124 @@ fn into_model<G: IntoTable>(stored: StoredModel<FrontEndConfig, StreamPriors, G>
         refiners: stored.refiners,
         priors: stored.priors,
         provisional: stored.provisional,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn default_model() -> Model {
+        from_bytes(include_bytes!("../../models/default.lsm")).expect("the default model loads")
+    }
+
+    fn file(version: u16, payload: &[u8]) -> Vec<u8> {
+        let mut out = MAGIC.to_vec();
+        out.extend_from_slice(&version.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        out.extend_from_slice(payload);
+        out.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        out
+    }
+
+    /// `model` as version 4 wrote it: log P(move on) stored, emissions as 8-bit levels.
+    fn version_4_payload(model: &Model) -> Vec<u8> {
+        let stored = StoredModel {
+            frontend: model.frontend.clone(),
+            codebooks: model.codebooks.clone(),
+            states: model.states.clone(),
+            sequences: model.sequences.clone(),
+            silence_shape: model.silence_shape,
+            layout: model.layout.clone(),
+            must_end_in_last: model.units.must_end_in_last,
+            groups: model
+                .units
+                .groups
+                .iter()
+                .map(|g| StoredGroupV4 {
+                    symbols: g.symbols as u16,
+                    log_stay: g.log_stay.clone(),
+                    log_move: g.log_move.clone(),
+                    emissions: quantise(&transpose_emissions(&g.log_emit, g.symbols, false)),
+                })
+                .collect(),
+            provenance: model.provenance.clone(),
+            refiners: model.refiners.clone(),
+            priors: model.priors.clone(),
+            provisional: model.provisional.clone(),
+        };
+        postcard::to_allocvec(&stored).expect("encodes")
+    }
+
+    #[test]
+    fn log_move_is_the_complement_of_log_stay() {
+        let stay = [0.9f64, 0.5, 1e-6, 1.0, 0.0, 0.999_999, 0.25, 0.7];
+        let log_stay: Vec<f32> = stay
+            .iter()
+            .map(|&p| if p > 0.0 { p.ln() as f32 } else { f32::NEG_INFINITY })
+            .collect();
+        let log_move = log_move_from_stay(&log_stay);
+        for (i, (&p, &m)) in stay.iter().zip(&log_move).enumerate() {
+            if i % HMM_STATES == HMM_STATES - 1 {
+                assert_eq!(m, f32::NEG_INFINITY, "the last state has no next");
+            } else {
+                let want = (1.0 - p).ln();
+                assert!((f64::from(m) - want).abs() < 1e-5 * want.abs().max(1.0), "{p}: {m}");
+            }
+        }
+        assert_eq!(log_move[4], 0.0, "a state that never stays always moves on");
+    }
+
+    #[test]
+    fn version_5_round_trips_within_a_level_and_is_smaller() {
+        let model = default_model();
+        let v4 = file(4, &version_4_payload(&model));
+        let v5 = to_bytes(&model, true).expect("writes");
+        assert_eq!(u16::from_le_bytes([v5[4], v5[5]]), FORMAT_VERSION);
+        // 16-bit log self-transitions and no log P(move on): 155 kB less on GRID.
+        assert!(v5.len() + 150_000 < v4.len(), "{} vs {}", v5.len(), v4.len());
+        let back = from_bytes(&v5).expect("reads back");
+        for (a, b) in back.units.groups.iter().zip(&model.units.groups) {
+            assert_eq!(a.log_emit, b.log_emit);
+            let lowest = b.log_stay.iter().copied().filter(|v| v.is_finite());
+            let step = -lowest.fold(0.0f32, f32::min) / 65534.0;
+            for (x, y) in a.log_stay.iter().zip(&b.log_stay) {
+                assert!(x == y || (x - y).abs() <= step * 0.5 + 1e-6, "{x} vs {y}");
+            }
+            assert_eq!(a.log_move, log_move_from_stay(&a.log_stay));
+        }
+        // Exact tables keep log P(stay) as it was.
+        let exact = from_bytes(&to_bytes(&model, false).unwrap()).unwrap();
+        for (a, b) in exact.units.groups.iter().zip(&model.units.groups) {
+            assert_eq!(a.log_stay, b.log_stay);
+        }
+    }
+
+    #[test]
+    fn version_1_to_4_files_still_load() {
+        let mut model = default_model();
+        // Version 4 stored log P(move on) as it was: read back unchanged.
+        assert_eq!(from_bytes(&file(4, &version_4_payload(&model))).unwrap(), model);
+        // Each older payload is the next one's without its last fields: version 3 also lacks
+        // the front end's variance switch (one byte, found as the only one that changes when
+        // it is switched on) and the priors' variances (priors left out here), version 2 the
+        // priors and the provisional faces (two `None`s, two zero bytes at the end), version 1
+        // the refiners as well (two more).
+        model.priors = None;
+        model.provisional = None;
+        model.refiners = Refiners::default();
+        let v4 = version_4_payload(&model);
+        let mut switched = model.clone();
+        switched.frontend.normalise_variance = true;
+        let on = version_4_payload(&switched);
+        let differing: Vec<usize> = (0..v4.len()).filter(|&i| v4[i] != on[i]).collect();
+        assert_eq!(differing.len(), 1, "one byte holds the switch");
+        assert_eq!(&v4[v4.len() - 4..], &[0, 0, 0, 0]);
+        let mut v3 = v4.clone();
+        v3.remove(differing[0]);
+        for (version, missing) in [(1u16, 4), (2, 2), (3, 0)] {
+            let old = file(version, &v3[..v3.len() - missing]);
+            assert_eq!(from_bytes(&old).unwrap(), model, "version {version}");
+        }
     }
 }

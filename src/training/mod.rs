@@ -290,6 +290,7 @@ pub fn train_mix(
             &model,
             (&clips[..offline_clips], &prepared[..offline_clips]),
             (&clips[..live_clips], &prepared[..live_clips]),
+            original_clips,
             refine,
             progress,
         );
@@ -299,6 +300,7 @@ pub fn train_mix(
             &model,
             &clips[..live_clips],
             &prepared[..live_clips],
+            original_clips,
             refine.lambda,
         );
         progress.advance(1);

@@ -22,12 +22,14 @@ struct Row {
     inputs: ProvisionalInputs,
 }
 
-/// Fits the maps for `model` (trained, with its real-time refiner, without maps yet); `None`
+/// Fits the maps for `model` (trained, with its real-time refiner, without maps yet) on
+/// `clips`, the first `originals` of them the originals, any others augmented copies; `None`
 /// when the clips give too few rows.
 pub fn fit_provisional(
     model: &Model,
     clips: &[Clip],
     prepared: &[PreparedClip],
+    originals: usize,
     lambda: f64,
 ) -> Option<ProvisionalFaces> {
     let (mean_shape, basis) = principal_directions(prepared, PROVISIONAL_COMPONENTS);
@@ -36,7 +38,7 @@ pub fn fit_provisional(
     model.provisional = None;
     let rows: Vec<Vec<Row>> = (0..clips.len())
         .into_par_iter()
-        .map(|i| live_rows(&model, clips, i).unwrap_or_default())
+        .map(|i| live_rows(&model, clips, i, originals).unwrap_or_default())
         .collect();
     let template = Refiner {
         context: ProvisionalFaces::CONTEXT,
@@ -91,8 +93,8 @@ pub fn fit_provisional(
 
 /// The provisional faces of clip `i` as the live path decodes it (calibrated on another clip
 /// of the speaker, like the real-time refiner's fit).
-fn live_rows(model: &Model, clips: &[Clip], i: usize) -> Option<Vec<Row>> {
-    let norm = speaker_calibration(model, clips, i)?;
+fn live_rows(model: &Model, clips: &[Clip], i: usize, originals: usize) -> Option<Vec<Row>> {
+    let norm = speaker_calibration(model, clips, i, originals)?;
     let c = &clips[i];
     let mut synth = RealtimeSynth::new(
         model.clone(),

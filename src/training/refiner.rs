@@ -66,11 +66,13 @@ struct Decoded<'a> {
 }
 
 /// Fits both refiners of `model` (which has none yet): the offline one on the training clips
-/// `offline`, the real-time one on `live` (each the clips and their prepared data, in step).
+/// `offline`, the real-time one on `live` (each the clips and their prepared data, in step);
+/// the first `originals` clips of each are the originals, any others augmented copies.
 pub fn fit_refiners(
     model: &Model,
     offline: (&[Clip], &[PreparedClip]),
     live: (&[Clip], &[PreparedClip]),
+    originals: usize,
     settings: &RefineSettings,
     progress: &dyn super::Progress,
 ) -> Refiners {
@@ -100,7 +102,7 @@ pub fn fit_refiners(
                     let features = face_features(&p.features, frames.len());
                     (frames, features)
                 } else {
-                    let own = speaker_calibration(model, clips, i)?;
+                    let own = speaker_calibration(model, clips, i, originals)?;
                     run_realtime_with_features(
                         model,
                         &c.audio.samples,
@@ -146,19 +148,29 @@ pub fn fit_refiners(
 }
 
 /// Fixed normalisation from another clip of clip `i`'s speaker: it stands in for the user's
-/// calibration, as in `lipsync eval`.
+/// calibration, as in `lipsync eval`, where the calibration clip went through the same room and
+/// microphone. An augmented copy (`i >= originals`) has no other clip with its own recipe, so
+/// it calibrates on itself: another clip would be another room, microphone and voice, a
+/// mismatch the live path never meets, and the real-time fits would learn to undo it.
 pub(super) fn speaker_calibration(
     model: &Model,
     clips: &[Clip],
     i: usize,
+    originals: usize,
 ) -> Option<Normalisation> {
-    let other = (1..clips.len())
-        .map(|k| (i + clips.len() - k) % clips.len())
-        // A corpus weight above 1 repeats clips: a clip never calibrates its own copy.
-        .find(|&k| {
-            clips[k].info.speaker == clips[i].info.speaker && clips[k].info.id != clips[i].info.id
-        })
-        .unwrap_or(i);
+    let n = originals.min(clips.len());
+    let other = if i < n {
+        (1..n)
+            .map(|k| (i + n - k) % n)
+            // A corpus weight above 1 repeats clips: a clip never calibrates its own copy.
+            .find(|&k| {
+                clips[k].info.speaker == clips[i].info.speaker
+                    && clips[k].info.id != clips[i].info.id
+            })
+            .unwrap_or(i)
+    } else {
+        i
+    };
     let cal = &clips[other];
     let a = features::analyse(&cal.audio.samples, cal.audio.sample_rate, &model.frontend).ok()?;
     Some(Normalisation::fixed_from(&a))
