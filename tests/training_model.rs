@@ -277,24 +277,24 @@ fn the_parts_fitted_on_the_originals_ignore_the_augmented_copies() {
         augment: Some(AugmentSettings { copies: 1, ..a }),
         ..settings()
     };
-    // By default the stream priors (like the real-time fits) come from the originals: the
-    // same as without augmentation; the codebooks learn from the copies too.
-    let (live, _) = train(
+    // By default the codebooks come from the originals: the same as without augmentation;
+    // the stream priors (like the real-time fits) learn from the copies too.
+    let (model, _) = train(
         &clips,
         "synthetic",
         &augmented(AugmentSettings::default()),
         &SilentProgress,
     )
     .unwrap();
+    assert_eq!(model.codebooks, f.model.codebooks);
+    assert_ne!(model.priors, f.model.priors);
+    let swapped = AugmentSettings::default()
+        .fit_on_originals(&["live"])
+        .unwrap();
+    assert_eq!(swapped.codebooks_from, FitClips::All);
+    let (live, _) = train(&clips, "synthetic", &augmented(swapped), &SilentProgress).unwrap();
     assert_eq!(live.priors, f.model.priors);
     assert_ne!(live.codebooks, f.model.codebooks);
-    let swapped = AugmentSettings::default()
-        .fit_on_originals(&["codebooks"])
-        .unwrap();
-    assert_eq!(swapped.live_from, FitClips::All);
-    let (codebooks, _) = train(&clips, "synthetic", &augmented(swapped), &SilentProgress).unwrap();
-    assert_eq!(codebooks.codebooks, f.model.codebooks);
-    assert_ne!(codebooks.priors, f.model.priors);
     assert!(AugmentSettings::default()
         .fit_on_originals(&["priors"])
         .is_err());

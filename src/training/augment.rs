@@ -90,9 +90,8 @@ pub struct AugmentSettings {
     /// Which clips fit the offline refiner (after the HMMs, on the model's own decodings).
     pub offline_refiner_from: FitClips,
     /// Which clips fit what only the live path uses: the real-time refiner (with its
-    /// pre-voice residual), the provisional-face maps and the stream priors. A live fit
-    /// calibrates each clip on another one, which for an augmented copy is a copy with another
-    /// recipe: a mismatch the live path never meets.
+    /// pre-voice residual), the provisional-face maps and the stream priors. The live fits
+    /// calibrate an original on another original and an augmented copy on itself.
     pub live_from: FitClips,
 }
 
@@ -137,9 +136,9 @@ impl Default for AugmentSettings {
             noise_snr_db: Chance::new(0.6, 10.0, 30.0),
             babble_share: 0.5,
             level_db: Chance::new(0.7, -15.0, 6.0),
-            codebooks_from: FitClips::All,
+            codebooks_from: FitClips::Originals,
             offline_refiner_from: FitClips::All,
-            live_from: FitClips::Originals,
+            live_from: FitClips::All,
         }
     }
 }
