@@ -7,8 +7,8 @@
 use super::units::transpose_emissions;
 use super::{FaceLayout, GroupTable, Model, Provenance, UnitTables, SEQUENCE_LEN};
 use crate::face::FaceShape;
-use crate::hmm::HMM_STATES;
 use crate::features::{FrontEndConfig, MeanScope, SilenceConfig, StreamPriors, RAW_DIMS};
+use crate::hmm::HMM_STATES;
 use crate::quantise::Codebook;
 use crate::refine::{ProvisionalFaces, Refiners};
 use serde::{Deserialize, Serialize};
@@ -244,7 +244,9 @@ impl From<PriorsV3> for StreamPriors {
     }
 }
 
-impl<G> From<StoredModel<FrontEndV3, PriorsV3, G>> for StoredModel<FrontEndConfig, StreamPriors, G> {
+impl<G> From<StoredModel<FrontEndV3, PriorsV3, G>>
+    for StoredModel<FrontEndConfig, StreamPriors, G>
+{
     fn from(v: StoredModel<FrontEndV3, PriorsV3, G>) -> Self {
         StoredModel {
             frontend: v.frontend.into(),
@@ -441,11 +443,9 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
             let mut upgraded = payload.to_vec();
             upgraded.resize(payload.len() + missing, 0);
             into_model(
-                postcard::from_bytes::<StoredModel<FrontEndV3, PriorsV3, StoredGroupV4>>(
-                    &upgraded,
-                )
-                .map_err(decode_error)?
-                .into(),
+                postcard::from_bytes::<StoredModel<FrontEndV3, PriorsV3, StoredGroupV4>>(&upgraded)
+                    .map_err(decode_error)?
+                    .into(),
             )
         }
     };
@@ -523,7 +523,13 @@ mod tests {
         let stay = [0.9f64, 0.5, 1e-6, 1.0, 0.0, 0.999_999, 0.25, 0.7];
         let log_stay: Vec<f32> = stay
             .iter()
-            .map(|&p| if p > 0.0 { p.ln() as f32 } else { f32::NEG_INFINITY })
+            .map(|&p| {
+                if p > 0.0 {
+                    p.ln() as f32
+                } else {
+                    f32::NEG_INFINITY
+                }
+            })
             .collect();
         let log_move = log_move_from_stay(&log_stay);
         for (i, (&p, &m)) in stay.iter().zip(&log_move).enumerate() {
@@ -531,7 +537,10 @@ mod tests {
                 assert_eq!(m, f32::NEG_INFINITY, "the last state has no next");
             } else {
                 let want = (1.0 - p).ln();
-                assert!((f64::from(m) - want).abs() < 1e-5 * want.abs().max(1.0), "{p}: {m}");
+                assert!(
+                    (f64::from(m) - want).abs() < 1e-5 * want.abs().max(1.0),
+                    "{p}: {m}"
+                );
             }
         }
         assert_eq!(log_move[4], 0.0, "a state that never stays always moves on");
@@ -544,7 +553,12 @@ mod tests {
         let v5 = to_bytes(&model, true).expect("writes");
         assert_eq!(u16::from_le_bytes([v5[4], v5[5]]), FORMAT_VERSION);
         // 16-bit log self-transitions and no log P(move on): 155 kB less on GRID.
-        assert!(v5.len() + 150_000 < v4.len(), "{} vs {}", v5.len(), v4.len());
+        assert!(
+            v5.len() + 150_000 < v4.len(),
+            "{} vs {}",
+            v5.len(),
+            v4.len()
+        );
         let back = from_bytes(&v5).expect("reads back");
         for (a, b) in back.units.groups.iter().zip(&model.units.groups) {
             assert_eq!(a.log_emit, b.log_emit);
@@ -566,7 +580,10 @@ mod tests {
     fn version_1_to_4_files_still_load() {
         let mut model = default_model();
         // Version 4 stored log P(move on) as it was: read back unchanged.
-        assert_eq!(from_bytes(&file(4, &version_4_payload(&model))).unwrap(), model);
+        assert_eq!(
+            from_bytes(&file(4, &version_4_payload(&model))).unwrap(),
+            model
+        );
         // Each older payload is the next one's without its last fields: version 3 also lacks
         // the front end's variance switch (one byte, found as the only one that changes when
         // it is switched on) and the priors' variances (priors left out here), version 2 the

@@ -147,33 +147,37 @@ pub fn fit_refiners(
     }
 }
 
-/// Fixed normalisation from another clip of clip `i`'s speaker: it stands in for the user's
-/// calibration, as in `lipsync eval`, where the calibration clip went through the same room and
-/// microphone. An augmented copy (`i >= originals`) has no other clip with its own recipe, so
-/// it calibrates on itself: another clip would be another room, microphone and voice, a
-/// mismatch the live path never meets, and the real-time fits would learn to undo it.
+/// Fixed normalisation from another clip of clip `i`'s speaker ([`calibration_clip`]): it
+/// stands in for the user's calibration, as in `lipsync eval`.
 pub(super) fn speaker_calibration(
     model: &Model,
     clips: &[Clip],
     i: usize,
     originals: usize,
 ) -> Option<Normalisation> {
-    let n = originals.min(clips.len());
-    let other = if i < n {
-        (1..n)
-            .map(|k| (i + n - k) % n)
-            // A corpus weight above 1 repeats clips: a clip never calibrates its own copy.
-            .find(|&k| {
-                clips[k].info.speaker == clips[i].info.speaker
-                    && clips[k].info.id != clips[i].info.id
-            })
-            .unwrap_or(i)
-    } else {
-        i
-    };
-    let cal = &clips[other];
+    let cal = &clips[calibration_clip(clips, i, originals)];
     let a = features::analyse(&cal.audio.samples, cal.audio.sample_rate, &model.frontend).ok()?;
     Some(Normalisation::fixed_from(&a))
+}
+
+/// The clip that calibrates clip `i` of `clips` (the first `originals` of them the originals,
+/// any others augmented copies). An original calibrates on the nearest original before it of the
+/// same speaker, as `lipsync eval` calibrates on another clip that went through the same room
+/// and microphone. An augmented copy has no other clip with its own recipe, so it calibrates on
+/// itself: another clip would be another room, microphone and voice, a mismatch the live path
+/// never meets, and the real-time fits would learn to undo it.
+fn calibration_clip(clips: &[Clip], i: usize, originals: usize) -> usize {
+    let n = originals.min(clips.len());
+    if i >= n {
+        return i;
+    }
+    (1..n)
+        .map(|k| (i + n - k) % n)
+        // A corpus weight above 1 repeats clips: a clip never calibrates its own copy.
+        .find(|&k| {
+            clips[k].info.speaker == clips[i].info.speaker && clips[k].info.id != clips[i].info.id
+        })
+        .unwrap_or(i)
 }
 
 /// Mean and the `k` leading principal directions of the tracked training shapes.
@@ -406,5 +410,62 @@ impl RidgeFit {
             row[d] = bias as f32;
         }
         Some(weights)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::audio::Audio;
+    use crate::corpus::{ClipInfo, Split};
+
+    fn clip(id: &str, speaker: &str) -> Clip {
+        Clip {
+            info: ClipInfo {
+                id: id.into(),
+                speaker: speaker.into(),
+                language: "en".into(),
+                text: String::new(),
+                seconds: 0.0,
+                split: Split::Train,
+            },
+            audio: Audio {
+                samples: Vec::new(),
+                sample_rate: 16_000,
+            },
+            faces: Vec::new(),
+            found: Vec::new(),
+            nose_tip: None,
+        }
+    }
+
+    #[test]
+    fn originals_calibrate_on_another_original_and_copies_on_themselves() {
+        // Three originals (the second one repeated by a corpus weight), then one copy of each.
+        let clips: Vec<Clip> = [
+            ("a", "s1"),
+            ("b", "s1"),
+            ("b", "s1"),
+            ("c", "s2"),
+            ("a~aug0", "s1"),
+            ("b~aug0", "s1"),
+            ("b~aug0", "s1"),
+            ("c~aug0", "s2"),
+        ]
+        .iter()
+        .map(|(id, speaker)| clip(id, speaker))
+        .collect();
+        // The previous original of the speaker, wrapping round among the originals only (not
+        // to the last copy), never the clip's own repeat.
+        assert_eq!(calibration_clip(&clips, 0, 4), 2);
+        assert_eq!(calibration_clip(&clips, 1, 4), 0);
+        assert_eq!(calibration_clip(&clips, 2, 4), 0);
+        // The only clip of its speaker calibrates on itself.
+        assert_eq!(calibration_clip(&clips, 3, 4), 3);
+        for i in 4..8 {
+            assert_eq!(calibration_clip(&clips, i, 4), i, "copy {i}");
+        }
+        // Without augmentation every clip is an original.
+        assert_eq!(calibration_clip(&clips[..4], 0, 4), 2);
     }
 }
