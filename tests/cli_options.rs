@@ -273,6 +273,20 @@ fn unknown_keys_in_train_settings_are_refused() {
 }
 
 #[test]
+fn fit_on_originals_needs_augmentation_and_known_parts() {
+    let dir = TempDir::new("cli-fit-on-originals");
+    let (run, _, out) = train_in(&dir, "{}", &["--fit-on-originals", "live"]);
+    assert_refused(&run, &["--fit-on-originals", "--augment"]);
+    let (bad, _, _) = train_in(
+        &dir,
+        "{}",
+        &["--augment", "noise", "--fit-on-originals", "live,refiner"],
+    );
+    assert_refused(&bad, &["unknown model part 'refiner'", "codebooks"]);
+    assert!(!out.exists(), "a model was written");
+}
+
+#[test]
 fn known_train_settings_keys_still_train() {
     let dir = TempDir::new("cli-settings-ok");
     write_corpus(dir.path(), 6);

@@ -289,14 +289,14 @@ fn the_parts_fitted_on_the_originals_ignore_the_augmented_copies() {
     assert_eq!(model.codebooks, f.model.codebooks);
     assert_ne!(model.priors, f.model.priors);
     let swapped = AugmentSettings::default()
-        .fit_on_originals(&["live"])
+        .fit_on_originals(&["live", "priors"])
         .unwrap();
     assert_eq!(swapped.codebooks_from, FitClips::All);
     let (live, _) = train(&clips, "synthetic", &augmented(swapped), &SilentProgress).unwrap();
     assert_eq!(live.priors, f.model.priors);
     assert_ne!(live.codebooks, f.model.codebooks);
     assert!(AugmentSettings::default()
-        .fit_on_originals(&["priors"])
+        .fit_on_originals(&["refiners"])
         .is_err());
 }
 

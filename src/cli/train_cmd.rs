@@ -67,7 +67,8 @@ pub struct TrainArgs {
     augment_seed: Option<u64>,
     /// With augmentation: the parts of the model fitted on the original clips only, a
     /// comma-separated list of codebooks, offline (the offline refiner), live (the real-time
-    /// refiner, the provisional faces and the stream priors), or `none` (default: codebooks).
+    /// refiner and the provisional faces), priors (the stream priors of a cold start), or
+    /// `none` (default: codebooks).
     #[arg(long, value_delimiter = ',')]
     fit_on_originals: Option<Vec<String>>,
     /// Front end: divide the features by their per-stream standard deviations as well as

@@ -90,9 +90,11 @@ pub struct AugmentSettings {
     /// Which clips fit the offline refiner (after the HMMs, on the model's own decodings).
     pub offline_refiner_from: FitClips,
     /// Which clips fit what only the live path uses: the real-time refiner (with its
-    /// pre-voice residual), the provisional-face maps and the stream priors. The live fits
-    /// calibrate an original on another original and an augmented copy on itself.
+    /// pre-voice residual) and the provisional-face maps. The live fits calibrate an original
+    /// on another original and an augmented copy on itself.
     pub live_from: FitClips,
+    /// Which clips give the stream priors of a cold start (`crate::features::StreamPriors`).
+    pub priors_from: FitClips,
 }
 
 /// Which training clips fit a part of the model that is estimated after augmentation.
@@ -118,7 +120,7 @@ impl FitClips {
 }
 
 /// Parts of the model named by `lipsync train --fit-on-originals`.
-pub const FIT_PARTS: [&str; 3] = ["codebooks", "offline", "live"];
+pub const FIT_PARTS: [&str; 4] = ["codebooks", "offline", "live", "priors"];
 
 impl Default for AugmentSettings {
     fn default() -> Self {
@@ -139,6 +141,7 @@ impl Default for AugmentSettings {
             codebooks_from: FitClips::Originals,
             offline_refiner_from: FitClips::All,
             live_from: FitClips::All,
+            priors_from: FitClips::All,
         }
     }
 }
@@ -203,6 +206,7 @@ impl AugmentSettings {
         self.codebooks_from = pick("codebooks");
         self.offline_refiner_from = pick("offline");
         self.live_from = pick("live");
+        self.priors_from = pick("priors");
         Ok(self)
     }
 

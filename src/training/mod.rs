@@ -167,6 +167,7 @@ pub fn train_mix(
     let codebook_clips = fit_count(|a| a.codebooks_from);
     let offline_clips = fit_count(|a| a.offline_refiner_from);
     let live_clips = fit_count(|a| a.live_from);
+    let priors_clips = fit_count(|a| a.priors_from);
 
     progress.stage("codebooks", GROUP_DIMS.len() as u64);
     let codebooks: Vec<Codebook> = (0..GROUP_DIMS.len())
@@ -276,7 +277,7 @@ pub fn train_mix(
         provisional: None,
     };
     model.priors = crate::features::StreamPriors::from_clips(
-        prepared[..live_clips]
+        prepared[..priors_clips]
             .iter()
             .filter(|p| p.any_voiced)
             .map(|p| (p.means, p.threshold, p.spread)),
