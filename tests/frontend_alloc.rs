@@ -53,7 +53,7 @@ fn push_finish_and_reset_allocate_nothing() {
 
 #[test]
 fn the_live_warp_estimate_allocates_nothing_and_switches() {
-    use lipsync_hmm::features::{LiveWarpSettings, WarpReference};
+    use lipsync_hmm::features::LiveWarpSettings;
     let rate = 48_000;
     // The estimate must move for the test to cover switching: codewords from a formant-warped
     // copy of the signal pull it away from no warp.
@@ -61,19 +61,7 @@ fn the_live_warp_estimate_allocates_nothing_and_switches() {
     let cfg = FrontEndConfig::default();
     let warped = lipsync_hmm::audio::transform::warp_formants(&samples, rate, 1.2);
     let reference_frames = lipsync_hmm::features::analyse(&warped, rate, &cfg).expect("analysis");
-    let rows: Vec<_> = reference_frames
-        .features
-        .iter()
-        .zip(&reference_frames.voiced)
-        .filter(|(_, &v)| v)
-        .map(|(f, _)| *f)
-        .step_by(7)
-        .take(16)
-        .collect();
-    let reference = WarpReference {
-        low: rows.iter().flat_map(|f| f[3..8].to_vec()).collect(),
-        high: rows.iter().flat_map(|f| f[8..15].to_vec()).collect(),
-    };
+    let reference = lipsync_hmm::features::synthetic::warp_reference_from(&reference_frames, 7);
     let settings = LiveWarpSettings {
         min_frames: 5,
         prior: 0.0,

@@ -303,6 +303,24 @@ pub fn fingerprint_variance() -> Vec<f32> {
     out
 }
 
+/// Codewords for a live warp estimate taken from an analysis instead of a model: c1..c5 and
+/// c6..c12 of 16 of its voiced frames, every `step`-th (for tests and fingerprints).
+pub fn warp_reference_from(analysis: &super::Analysis, step: usize) -> super::WarpReference {
+    let voiced: Vec<_> = analysis
+        .features
+        .iter()
+        .zip(&analysis.voiced)
+        .filter(|(_, &v)| v)
+        .map(|(f, _)| f)
+        .step_by(step.max(1))
+        .take(16)
+        .collect();
+    super::WarpReference {
+        low: voiced.iter().flat_map(|f| f[3..8].to_vec()).collect(),
+        high: voiced.iter().flat_map(|f| f[8..15].to_vec()).collect(),
+    }
+}
+
 /// Feature values of fixed synthetic inputs under vocal-tract-length normalisation: the batch
 /// analysis under warps 0.85, 1 and 1.2 from one FFT per frame, and the streaming front end with
 /// the live warp estimate (codewords taken from another signal's frames, adaptive means), at
@@ -312,7 +330,7 @@ pub fn fingerprint_variance() -> Vec<f32> {
 pub fn fingerprint_vtln() -> Vec<f32> {
     use super::{
         analyse_warped, analyse_warps, FrontEndConfig, LiveWarpSettings, Normalisation,
-        StreamFrame, StreamingFrontEnd, WarpReference,
+        StreamFrame, StreamingFrontEnd,
     };
 
     let cfg = FrontEndConfig::default();
@@ -334,20 +352,7 @@ pub fn fingerprint_vtln() -> Vec<f32> {
                     .flat_map(|f| [f[3], f.iter().sum()]),
             );
         }
-        // 16 codewords of c1..c5 and of c6..c12 from the other signal's voiced frames.
-        let voiced: Vec<_> = other
-            .features
-            .iter()
-            .zip(&other.voiced)
-            .filter(|(_, &v)| v)
-            .map(|(f, _)| f)
-            .step_by(3)
-            .take(16)
-            .collect();
-        let reference = WarpReference {
-            low: voiced.iter().flat_map(|f| f[3..8].to_vec()).collect(),
-            high: voiced.iter().flat_map(|f| f[8..15].to_vec()).collect(),
-        };
+        let reference = warp_reference_from(&other, 3);
         let norm = Normalisation::Adaptive {
             time_constant_s: 0.5,
         };
