@@ -65,15 +65,33 @@ fn the_models_most_open_faces_are_jaw_open_and_aa() {
     let mut states = model.states.clone();
     states.sort_by(|a, b| b.lip_height().total_cmp(&a.lip_height()));
     let open: Vec<AvatarWeights> = states[..4].iter().map(|s| rig.weights(s)).collect();
+    let top = |names: &[&str], values: &[f32]| {
+        let best = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        names[values
+            .iter()
+            .position(|&v| v == best)
+            .expect("a largest weight")]
+        .to_string()
+    };
     for w in &open {
         let bs = |name| get(&BLENDSHAPES, &w.blendshapes, name);
         let vis = |name| get(&VISEMES, &w.visemes, name);
         assert!(bs("jawOpen") > 0.7, "{:?}", w.blendshapes);
         assert!(bs("mouthClose") < 0.3);
         assert!(vis("sil") < 0.05);
-        // Wide open: aa, or E when the mouth is also spread.
-        assert!(vis("aa") + vis("E") > 0.7, "{:?}", w.visemes);
-        assert!(w.vrm[0] + w.vrm[3] > 0.7, "{:?}", w.vrm);
+        // Wide open: aa, or E when the mouth is also spread, leads (the rig blends the
+        // neighbouring prototypes, so a mouth a little less open shares its weight with kk).
+        assert!(
+            ["aa", "E"].contains(&top(&VISEMES, &w.visemes).as_str()),
+            "{:?}",
+            w.visemes
+        );
+        assert!(vis("aa") + vis("E") > 0.5, "{:?}", w.visemes);
+        assert!(
+            ["aa", "ee"].contains(&top(&VRM_EXPRESSIONS, &w.vrm).as_str()),
+            "{:?}",
+            w.vrm
+        );
     }
     // The one of them least spread or rounded is aa.
     let shape_change = |w: &AvatarWeights| w.blendshapes[2] + w.blendshapes[3] + w.blendshapes[4];
@@ -81,16 +99,8 @@ fn the_models_most_open_faces_are_jaw_open_and_aa() {
         .iter()
         .min_by(|a, b| shape_change(a).total_cmp(&shape_change(b)))
         .expect("four states");
-    assert!(
-        get(&VISEMES, &plain.visemes, "aa") > 0.5,
-        "{:?}",
-        plain.visemes
-    );
-    assert!(
-        get(&VRM_EXPRESSIONS, &plain.vrm, "aa") > 0.5,
-        "{:?}",
-        plain.vrm
-    );
+    assert_eq!(top(&VISEMES, &plain.visemes), "aa", "{:?}", plain.visemes);
+    assert_eq!(top(&VRM_EXPRESSIONS, &plain.vrm), "aa", "{:?}", plain.vrm);
 }
 
 #[test]

@@ -2,55 +2,14 @@
 //! would otherwise be ignored or give a meaningless result, and says what it accepts. clap turns
 //! the returned message into `error: invalid value 'X' for '--opt <..>': MESSAGE` and exit 2.
 
-use crate::decoding::{WarpCriterion, WarpSearch};
+pub(crate) use crate::decoding::warp_search::{Vtln, DEFAULT_VTLN};
+#[cfg(test)]
+use crate::decoding::WarpCriterion;
 use crate::smoothing::SmoothingSettings;
-
-/// `--vtln`: vocal-tract-length normalisation at decode time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Vtln {
-    /// No warp (the paper).
-    Off,
-    /// The warp searched over the recording with this criterion.
-    Search(WarpCriterion),
-    /// This warp, not searched.
-    Fixed(f32),
-}
-
-impl Vtln {
-    /// The search to run (`None` for `off`), with `prior` per grid step.
-    pub(crate) fn search(self, prior: f64) -> Option<WarpSearch> {
-        match self {
-            Vtln::Off => None,
-            Vtln::Search(criterion) => Some(WarpSearch {
-                criterion,
-                prior,
-                ..WarpSearch::recommended()
-            }),
-            Vtln::Fixed(w) => Some(WarpSearch {
-                warps: vec![w],
-                ..WarpSearch::recommended()
-            }),
-        }
-    }
-}
-
-/// What `lipsync synth` and `lipsync eval` run unless `--vtln` says otherwise.
-pub(crate) const DEFAULT_VTLN: &str = "distortion";
 
 /// `off`, `likelihood`, `distortion`, or a fixed warp factor in the front end's range.
 pub(crate) fn vtln(text: &str) -> Result<Vtln, String> {
-    match text.trim() {
-        "off" => Ok(Vtln::Off),
-        "likelihood" => Ok(Vtln::Search(WarpCriterion::Likelihood)),
-        "distortion" => Ok(Vtln::Search(WarpCriterion::Distortion)),
-        other => {
-            let w: f32 = other.parse().map_err(|_| {
-                format!("'{text}' is none of off, likelihood, distortion or a warp factor")
-            })?;
-            crate::features::check_warp(w).map_err(|e| e.to_string())?;
-            Ok(Vtln::Fixed(w))
-        }
-    }
+    Vtln::parse(text)
 }
 
 /// A finite number of at least 0 (soft-output temperatures, weights, thresholds).

@@ -54,6 +54,57 @@ impl WarpSearch {
     }
 }
 
+/// Vocal-tract-length normalisation at decode time, as `lipsync synth --vtln`, `lipsync eval
+/// --vtln` and the wasm `Synthesizer.set_vtln` name it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Vtln {
+    /// No warp (the paper).
+    Off,
+    /// The warp searched over the recording with this criterion.
+    Search(WarpCriterion),
+    /// This warp, not searched.
+    Fixed(f32),
+}
+
+/// The VTLN that synthesis runs unless told otherwise (the command line and the wasm
+/// `Synthesizer` alike, so that both give the same track).
+pub const DEFAULT_VTLN: &str = "distortion";
+
+impl Vtln {
+    /// `off`, `likelihood`, `distortion`, or a fixed warp factor in the front end's range; the
+    /// error says what is accepted.
+    pub fn parse(text: &str) -> Result<Vtln, String> {
+        match text.trim() {
+            "off" => Ok(Vtln::Off),
+            "likelihood" => Ok(Vtln::Search(WarpCriterion::Likelihood)),
+            "distortion" => Ok(Vtln::Search(WarpCriterion::Distortion)),
+            other => {
+                let w: f32 = other.parse().map_err(|_| {
+                    format!("'{text}' is none of off, likelihood, distortion or a warp factor")
+                })?;
+                features::check_warp(w).map_err(|e| e.to_string())?;
+                Ok(Vtln::Fixed(w))
+            }
+        }
+    }
+
+    /// The search to run (`None` for `off`), with `prior` per grid step.
+    pub fn search(self, prior: f64) -> Option<WarpSearch> {
+        match self {
+            Vtln::Off => None,
+            Vtln::Search(criterion) => Some(WarpSearch {
+                criterion,
+                prior,
+                ..WarpSearch::recommended()
+            }),
+            Vtln::Fixed(w) => Some(WarpSearch {
+                warps: vec![w],
+                ..WarpSearch::recommended()
+            }),
+        }
+    }
+}
+
 /// The default prior towards no warp: 2 % of the unwarped distortion (or 0.02 nats per voiced
 /// frame with the likelihood) per step of the default grid.
 pub const DEFAULT_WARP_PRIOR: f64 = 0.02;

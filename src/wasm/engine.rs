@@ -13,9 +13,11 @@ use wasm_bindgen::prelude::*;
 
 use crate::audio::decode::decode_bytes;
 use crate::audio::level::{LevelError, RmsMeter};
+use crate::decoding::warp_search::{Vtln, WarpSearch, DEFAULT_VTLN, DEFAULT_WARP_PRIOR};
 use crate::decoding::{
-    realtime, run_realtime, synthesize_with_progress, DecodeSettings, FaceKind, LiveFace,
-    RealtimeOptions, RealtimeSynth, SearchKind, DEFAULT_SOFT_TEMPERATURE,
+    realtime, run_realtime, search_warp, synthesize_analysis, synthesize_with_progress,
+    DecodeSettings, FaceKind, LiveFace, RealtimeOptions, RealtimeSynth, SearchKind, SynthError,
+    DEFAULT_SOFT_TEMPERATURE,
 };
 use crate::face::{FaceFrame, FaceShape, Source, FACE_FRAME_MS, SHAPE_DIMS};
 use crate::features::{FeatureError, FrameTiming, Normalisation, CALIBRATION_SECONDS};
@@ -424,6 +426,15 @@ fn audio_decode_error(e: impl std::fmt::Display) -> JsValue {
 pub struct Synthesizer {
     model: Model,
     soft_temperature: f32,
+    /// The warp search run before decoding (`None`: the paper's front end, no warp).
+    vtln: Option<WarpSearch>,
+}
+
+/// The search of [`DEFAULT_VTLN`] with the default prior, as `lipsync synth` runs it.
+fn default_vtln() -> Option<WarpSearch> {
+    Vtln::parse(DEFAULT_VTLN)
+        .ok()
+        .and_then(|v| v.search(DEFAULT_WARP_PRIOR))
 }
 
 fn soft(t: f32) -> Option<f32> {
@@ -455,7 +466,19 @@ impl Synthesizer {
         Ok(Synthesizer {
             model: from_bytes(model_bytes).map_err(js_err)?,
             soft_temperature: DEFAULT_SOFT_TEMPERATURE,
+            vtln: default_vtln(),
         })
+    }
+
+    /// Vocal-tract-length normalisation, as `lipsync synth --vtln`: `distortion` (the default:
+    /// the front end's frequency warp that best fits the model's codebooks, searched over the
+    /// recording), `likelihood`, a fixed warp factor such as `"1.1"`, or `off` (the paper's
+    /// front end). A value it does not know throws a `RangeError` naming `vtln`.
+    pub fn set_vtln(&mut self, mode: &str) -> Result<(), JsValue> {
+        let vtln = Vtln::parse(mode)
+            .map_err(|e| JsValue::from(js_sys::RangeError::new(&format!("vtln: {e}"))))?;
+        self.vtln = vtln.search(DEFAULT_WARP_PRIOR);
+        Ok(())
     }
 
     /// Sets the soft-output temperature (0 = the paper's hard decision).
@@ -480,6 +503,17 @@ impl Synthesizer {
         } else {
             SmoothingSettings::off()
         };
+        let decode = if mode == "realtime" {
+            DecodeSettings::recommended()
+        } else {
+            decode_settings(mode, soft_temperature)?
+        };
+        let warped = match &self.vtln {
+            None => None,
+            Some(search) => Some(
+                search_warp(&self.model, samples, sample_rate, search, &decode).map_err(js_err)?,
+            ),
+        };
         let frames = if mode == "realtime" {
             run_realtime(
                 &self.model,
@@ -489,25 +523,34 @@ impl Synthesizer {
                 RealtimeOptions {
                     smoothing,
                     soft_temperature: soft(soft_temperature),
+                    warp: warped.as_ref().map_or(1.0, |(choice, _)| choice.warp),
                     ..RealtimeOptions::recommended()
                 },
             )
             .map_err(js_err)?
         } else {
-            let decode = decode_settings(mode, soft_temperature)?;
             let mut report = |fraction: f32| {
                 if let Some(f) = &progress {
                     let _ = f.call1(&JsValue::NULL, &JsValue::from_f64(fraction as f64));
                 }
             };
-            synthesize_with_progress(
-                &self.model,
-                samples,
-                sample_rate,
-                &decode,
-                &smoothing,
-                &mut report,
-            )
+            match &warped {
+                Some((_, analysis)) => {
+                    synthesize_analysis(&self.model, analysis, &decode, &smoothing, &mut report)
+                        .ok_or(SynthError::TooShort {
+                            samples: samples.len(),
+                            sample_rate,
+                        })
+                }
+                None => synthesize_with_progress(
+                    &self.model,
+                    samples,
+                    sample_rate,
+                    &decode,
+                    &smoothing,
+                    &mut report,
+                ),
+            }
             .map_err(js_err)?
             .frames
         };
@@ -557,6 +600,7 @@ impl Synthesizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::decoding::WarpMode;
     use crate::features::synthetic::speech_like;
 
     const RATE: u32 = 16_000;
@@ -725,5 +769,47 @@ mod tests {
         let voiced = first_voiced(&stream(&mut moving, &samples));
         assert!(voiced < 600.0, "first voiced face at {voiced} ms");
         assert_eq!(moving.dropped(), 0);
+    }
+
+    #[test]
+    fn file_synthesis_searches_the_warp_as_the_command_line_does() {
+        let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/models/default.lsm"))
+            .expect("default model");
+        let model = default_model();
+        // A recorded voice with its formants lowered by a fifth: the search warps it back.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/frontend/reference_16k.wav"
+        );
+        let voice = crate::audio::decode::decode_file(std::path::Path::new(path)).expect("voice");
+        assert_eq!(voice.sample_rate, RATE);
+        let samples = crate::audio::transform::warp_formants(&voice.samples, RATE, 0.8);
+        let decode = DecodeSettings {
+            soft_temperature: Some(DEFAULT_SOFT_TEMPERATURE),
+            ..DecodeSettings::recommended()
+        };
+        let smoothing = SmoothingSettings::default();
+        let track = |warp: WarpMode| {
+            crate::decoding::synthesize_warped(&model, &samples, RATE, warp, &decode, &smoothing)
+                .expect("synthesis")
+        };
+        let mut synth = Synthesizer::new(&bytes).expect("model parses");
+        let searched = track(WarpMode::Search(&WarpSearch::recommended()));
+        assert_ne!(searched.1, 1.0, "the search keeps the unwarped front end");
+        let by_default = synth
+            .synthesize(&samples, RATE, "exact", true, None)
+            .expect("default synthesis");
+        assert_eq!(by_default, flatten(&searched.0.frames));
+        synth.set_vtln("off").expect("off is a mode");
+        let off = synth
+            .synthesize(&samples, RATE, "exact", true, None)
+            .expect("synthesis");
+        assert_eq!(off, flatten(&track(WarpMode::Fixed(1.0)).0.frames));
+        assert_ne!(off, by_default);
+        synth.set_vtln("1.1").expect("a warp factor is a mode");
+        let fixed = synth
+            .synthesize(&samples, RATE, "exact", true, None)
+            .expect("synthesis");
+        assert_eq!(fixed, flatten(&track(WarpMode::Fixed(1.1)).0.frames));
     }
 }

@@ -1,10 +1,11 @@
 //! The synthesis case shared by the native and the wasm test: the default model on a fixed
-//! speech-like signal, in the three modes and the live stream with its provisional faces,
-//! flattened to f32 values.
+//! speech-like signal, in the three modes, the file decoder with its warp search (VTLN, as
+//! `lipsync synth` and the wasm `Synthesizer` run it) and the live stream with its provisional
+//! faces, flattened to f32 values.
 
 use lipsync_hmm::decoding::{
-    realtime, run_realtime, synthesize, DecodeSettings, FaceFrame, FaceKind, LiveFace,
-    RealtimeOptions, RealtimeSynth, SearchKind,
+    realtime, run_realtime, synthesize, synthesize_warped, DecodeSettings, FaceFrame, FaceKind,
+    LiveFace, RealtimeOptions, RealtimeSynth, SearchKind, WarpMode, WarpSearch,
 };
 use lipsync_hmm::features::synthetic::speech_like;
 use lipsync_hmm::model::from_bytes;
@@ -79,5 +80,20 @@ pub fn synth_values() -> Vec<f32> {
     }
     let faces: Vec<FaceFrame> = fine.iter().map(|f| f.face).collect();
     flatten(&faces, &mut out);
+    let (warped, warp) = synthesize_warped(
+        &synth_model(),
+        &samples,
+        rate,
+        WarpMode::Search(&WarpSearch::recommended()),
+        &DecodeSettings::recommended(),
+        &SmoothingSettings::default(),
+    )
+    .expect("synthesis with the warp search");
+    out.push(warp);
+    flatten(&warped.frames, &mut out);
     out
+}
+
+fn synth_model() -> lipsync_hmm::model::Model {
+    from_bytes(MODEL).expect("default model parses")
 }
