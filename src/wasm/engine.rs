@@ -771,6 +771,9 @@ mod tests {
         assert_eq!(moving.dropped(), 0);
     }
 
+    // The transforms and the file reader are native-only; the wasm half of this equality is
+    // tests/wasm_synth.rs.
+    #[cfg(not(target_arch = "wasm32"))]
     #[test]
     fn file_synthesis_searches_the_warp_as_the_command_line_does() {
         let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/models/default.lsm"))
