@@ -600,7 +600,6 @@ impl Synthesizer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::decoding::WarpMode;
     use crate::features::synthetic::speech_like;
 
     const RATE: u32 = 16_000;
@@ -792,12 +791,12 @@ mod tests {
             ..DecodeSettings::recommended()
         };
         let smoothing = SmoothingSettings::default();
-        let track = |warp: WarpMode| {
+        let track = |warp: crate::decoding::WarpMode| {
             crate::decoding::synthesize_warped(&model, &samples, RATE, warp, &decode, &smoothing)
                 .expect("synthesis")
         };
         let mut synth = Synthesizer::new(&bytes).expect("model parses");
-        let searched = track(WarpMode::Search(&WarpSearch::recommended()));
+        let searched = track(crate::decoding::WarpMode::Search(&WarpSearch::recommended()));
         assert_ne!(searched.1, 1.0, "the search keeps the unwarped front end");
         let by_default = synth
             .synthesize(&samples, RATE, "exact", true, None)
@@ -807,12 +806,18 @@ mod tests {
         let off = synth
             .synthesize(&samples, RATE, "exact", true, None)
             .expect("synthesis");
-        assert_eq!(off, flatten(&track(WarpMode::Fixed(1.0)).0.frames));
+        assert_eq!(
+            off,
+            flatten(&track(crate::decoding::WarpMode::Fixed(1.0)).0.frames)
+        );
         assert_ne!(off, by_default);
         synth.set_vtln("1.1").expect("a warp factor is a mode");
         let fixed = synth
             .synthesize(&samples, RATE, "exact", true, None)
             .expect("synthesis");
-        assert_eq!(fixed, flatten(&track(WarpMode::Fixed(1.1)).0.frames));
+        assert_eq!(
+            fixed,
+            flatten(&track(crate::decoding::WarpMode::Fixed(1.1)).0.frames)
+        );
     }
 }
