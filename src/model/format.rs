@@ -570,7 +570,7 @@ mod tests {
             assert_eq!(a.log_move, log_move_from_stay(&a.log_stay));
         }
         // Exact tables keep log P(stay) as it was.
-        let exact = from_bytes(&to_bytes(&model, false).unwrap()).unwrap();
+        let exact = from_bytes(&to_bytes(&model, false).expect("serialises")).expect("parses");
         for (a, b) in exact.units.groups.iter().zip(&model.units.groups) {
             assert_eq!(a.log_stay, b.log_stay);
         }
@@ -581,7 +581,7 @@ mod tests {
         let mut model = default_model();
         // Version 4 stored log P(move on) as it was: read back unchanged.
         assert_eq!(
-            from_bytes(&file(4, &version_4_payload(&model))).unwrap(),
+            from_bytes(&file(4, &version_4_payload(&model))).expect("version 4 parses"),
             model
         );
         // Each older payload is the next one's without its last fields: version 3 also lacks
@@ -603,7 +603,11 @@ mod tests {
         v3.remove(differing[0]);
         for (version, missing) in [(1u16, 4), (2, 2), (3, 0)] {
             let old = file(version, &v3[..v3.len() - missing]);
-            assert_eq!(from_bytes(&old).unwrap(), model, "version {version}");
+            assert_eq!(
+                from_bytes(&old).expect("an older version parses"),
+                model,
+                "version {version}"
+            );
         }
     }
 }

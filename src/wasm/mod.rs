@@ -242,7 +242,7 @@ mod tests {
         // 22.05 kHz frames alternate between 221 and 220 samples; 44.1 kHz is the odd rate of
         // the demo. One sample at a time: a level appears exactly when the meter said it would.
         for rate in [22_050, 44_100, 48_000] {
-            let mut meter = LevelMeter::from_meter(RmsMeter::new(rate).unwrap());
+            let mut meter = LevelMeter::from_meter(RmsMeter::new(rate).expect("a supported rate"));
             let mut levels = 0;
             for n in 0..rate as usize {
                 let needed = meter.samples_needed();
