@@ -3,8 +3,8 @@
 use super::{options, read_model, CliError};
 use crate::audio::decode::decode_file;
 use crate::decoding::{
-    run_realtime, search_warp, synthesize_warped, DecodeSettings, FaceFrame, RealtimeOptions,
-    SearchKind, WarpMode,
+    run_realtime, search_warp, synthesize_analysis, synthesize_warped, DecodeSettings, FaceFrame,
+    RealtimeOptions, SearchKind, SynthError, WarpMode,
 };
 use crate::features::Normalisation;
 use crate::output::{
@@ -123,21 +123,22 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
     } else {
         SmoothingSettings::default()
     };
-    let search = args.vtln.search(f64::from(args.vtln_prior));
-    let warp = match &search {
-        None => 1.0,
+    // The search's analysis under the chosen warp is what the offline decode reads.
+    let searched = match args.vtln.search(f64::from(args.vtln_prior)) {
+        None => None,
         Some(search) => {
             let decode = DecodeSettings {
                 voiced_min: args.voiced_min,
                 bridge_faces: args.bridge,
                 ..DecodeSettings::default()
             };
-            search_warp(&model, &audio.samples, audio.sample_rate, search, &decode)
-                .map_err(|e| CliError::at(&args.input, e))?
-                .0
-                .warp
+            Some(
+                search_warp(&model, &audio.samples, audio.sample_rate, &search, &decode)
+                    .map_err(|e| CliError::at(&args.input, e))?,
+            )
         }
     };
+    let warp = searched.as_ref().map_or(1.0, |(choice, _)| choice.warp);
     if args.realtime {
         let norm = match (args.calibrate, args.calibrate_wait) {
             (Some(seconds), _) => Normalisation::Calibrate { seconds },
@@ -174,14 +175,25 @@ pub(crate) fn synthesize_file(args: &SynthArgs) -> Result<Vec<FaceFrame>, CliErr
             refine: !args.no_refine,
             ..DecodeSettings::default()
         };
-        let (track, _) = synthesize_warped(
-            &model,
-            &audio.samples,
-            audio.sample_rate,
-            WarpMode::Fixed(warp),
-            &decode,
-            &smoothing,
-        )
+        let track = match &searched {
+            Some((_, analysis)) => {
+                synthesize_analysis(&model, analysis, &decode, &smoothing, &mut |_| {}).ok_or(
+                    SynthError::TooShort {
+                        samples: audio.samples.len(),
+                        sample_rate: audio.sample_rate,
+                    },
+                )
+            }
+            None => synthesize_warped(
+                &model,
+                &audio.samples,
+                audio.sample_rate,
+                WarpMode::Fixed(1.0),
+                &decode,
+                &smoothing,
+            )
+            .map(|(track, _)| track),
+        }
         .map_err(|e| CliError::at(&args.input, e))?;
         Ok(track.frames)
     }
